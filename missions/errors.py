@@ -1,0 +1,45 @@
+"""One error hierarchy for everything a user can get wrong or a device can do wrong.
+
+Messages say what was expected, what came, and the likely fix. The CLI prints
+``str(error)`` as one line and exits with ``exit_code``; it never shows a traceback
+for these.
+"""
+
+from __future__ import annotations
+
+
+class MissionRunnerError(Exception):
+    """Root of every error this product raises on purpose."""
+
+    exit_code = 1
+
+
+class MissionError(MissionRunnerError, ValueError):
+    """A mission file (or a file it references) is invalid: exit code 2.
+
+    ``where`` is ``file:line:column`` (or just ``file``); ``field`` the dotted field path.
+    """
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, where: str = "", field: str = "") -> None:
+        self.where = where
+        self.field = field
+        self.detail = message
+        prefix = f"{where}: " if where else ""
+        at = f"{field}: " if field else ""
+        super().__init__(f"{prefix}{at}{message}")
+
+
+class UsageError(MissionRunnerError):
+    """Bad command-line usage: exit code 2."""
+
+    exit_code = 2
+
+
+class BackendError(MissionRunnerError):
+    """A backend could not be started or failed while running: exit code 1."""
+
+
+class BackendNotAvailable(BackendError, LookupError):
+    """The mission names a backend this installation cannot provide."""
