@@ -1,0 +1,103 @@
+"""Reading a patch twice and feeding the Bayes filter; deciding whether to deliver."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import py_trees
+
+from behaviours.base import MissionBehaviour
+from behaviours.state import DeliveryRecord, PatchUpdate
+from localization.bayes import CONTROLS
+from missions.schema import DoubleCheck as DoubleCheckSpec
+from missions.schema import Localization
+from perception.colour import NOTHING
+
+Status = py_trees.common.Status
+
+
+class DoubleCheck(MissionBehaviour):
+    """Creep forward, then take the second reading (majority of N new frames).
+
+    Only the second reading counts: the first is taken at the patch edge, where the band
+    mixes colours. A second reading of 'nothing' ends the episode without an update.
+    """
+
+    moves = True
+
+    def __init__(self, name: str, cfg: DoubleCheckSpec) -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self._start = 0.0
+        self._votes: Counter[str] = Counter()
+
+    def initialise(self) -> None:
+        self._start = self.hal.now()
+        self._votes = Counter()
+        self.hal.command(self.cfg.speed, 0.0)
+
+    def update(self) -> Status:
+        state = self.state
+        if self.hal.now() - self._start < self.cfg.duration_s:
+            self.hal.command(self.cfg.speed, 0.0)
+            return Status.RUNNING
+        if state.new_frame:
+            self._votes[state.colour] += 1
+        if sum(self._votes.values()) < self.cfg.readings:
+            self.hal.command(self.cfg.speed, 0.0)
+            return Status.RUNNING
+        colour = self._votes.most_common(1)[0][0]
+        state.last_checked_colour = colour
+        state.event(self.hal.now(), "double_check", colour=colour, votes=dict(self._votes))
+        if colour == NOTHING:
+            state.tracker.mark_handled()
+            return Status.FAILURE
+        return Status.SUCCESS
+
+
+class BayesUpdate(MissionBehaviour):
+    """Predict with u, update with the checked colour; queue a delivery if confident at a target."""
+
+    def __init__(self, name: str, cfg: Localization) -> None:
+        super().__init__(name)
+        self.cfg = cfg
+
+    def update(self) -> Status:
+        state = self.state
+        colour = state.last_checked_colour
+        state.tracker.mark_handled()
+        if colour is None:
+            return Status.FAILURE
+        estimate = state.filter.step(CONTROLS[self.cfg.control], colour)
+        now = self.hal.now()
+        truth = self.hal.ground_truth()
+        true_office = truth.office_under_camera if truth is not None else None
+        update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
+                             state.filter.belief.copy(), true_office)
+        state.updates.append(update)
+        state.event(now, "bayes_update", reading=colour, office=estimate.office,
+                    probability=estimate.probability, true_office=true_office)
+        self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
+        deliverable = (
+            estimate.office in state.remaining_targets
+            and estimate.probability >= self.cfg.deliver_confidence
+            and len(state.updates) >= self.cfg.min_updates
+        )
+        if deliverable:
+            state.pending = DeliveryRecord(estimate.office, estimate.probability, now, true_office)
+            state.event(now, "delivery_started", office=estimate.office, confidence=estimate.probability,
+                        true_office=true_office)
+        return Status.SUCCESS
+
+
+class FinishDelivery(MissionBehaviour):
+    """Move the pending delivery to the delivered list."""
+
+    def update(self) -> Status:
+        state = self.state
+        if state.pending is not None:
+            state.pending.finished_time = self.hal.now()
+            state.deliveries.append(state.pending)
+            state.event(self.hal.now(), "delivery_finished", office=state.pending.office)
+            state.pending = None
+        return Status.SUCCESS

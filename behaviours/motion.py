@@ -1,0 +1,233 @@
+"""Motion leaves: line following, timed drives and turns, patch crossing, halting.
+
+None of them blocks: a timed manoeuvre records its start on the HAL clock in
+``initialise`` and checks the elapsed time in each ``update``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+
+from behaviours.base import MissionBehaviour
+from missions.schema import Crossing, LineFollowing
+
+Status = py_trees.common.Status
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Halt(MissionBehaviour):
+    """Command zero velocity; RUNNING (hold still) or a fixed status."""
+
+    moves = True
+
+    def __init__(self, name: str, status: Status = Status.RUNNING) -> None:
+        super().__init__(name)
+        self.result = status
+
+    def update(self) -> Status:
+        self.hal.stop()
+        return self.result
+
+
+class FollowLine(MissionBehaviour):
+    """P/PD/PID on the line position; straight ahead while lost, failing after a timeout."""
+
+    moves = True
+
+    def __init__(self, name: str, cfg: LineFollowing) -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self._integral = 0.0
+        self._last_error: float | None = None
+        self._last_time: float | None = None
+        self._lost_since: float | None = None
+
+    def initialise(self) -> None:
+        self._integral = 0.0  # accumulators never carry over from before a patch
+        self._last_error = None
+        self._last_time = None
+        self._lost_since = None
+
+    def update(self) -> Status:
+        state = self.state
+        if not state.new_frame or state.line is None:
+            return Status.RUNNING  # nothing new to react to; the last command stands
+        now = self.hal.now()
+        line = state.line
+        if not line.found or line.position_px is None:
+            if self._lost_since is None:
+                self._lost_since = now
+                state.event(now, "line_lost")
+            if now - self._lost_since > self.cfg.lost_line.timeout_s:
+                self.hal.stop()
+                state.failure = f"line lost for more than {self.cfg.lost_line.timeout_s:g} s"
+                return Status.FAILURE
+            self.hal.command(self.cfg.lost_line.speed, 0.0)
+            self.feedback_message = "line lost: straight ahead"
+            return Status.RUNNING
+        if self._lost_since is not None:
+            state.event(now, "line_found", lost_s=now - self._lost_since)
+            self._lost_since = None
+        c = self.cfg.controller
+        error = self.cfg.setpoint_px - line.position_px
+        angular = c.kp * error
+        if c.kind in ("pd", "pid") and self._last_error is not None and self._last_time is not None:
+            dt = now - self._last_time
+            if dt > 0:
+                angular += c.kd * (error - self._last_error) / dt
+        if c.kind == "pid" and self._last_time is not None:
+            dt = now - self._last_time
+            self._integral += error * dt
+            limit = c.max_angular / c.ki if c.ki > 0 else 0.0
+            self._integral = max(-limit, min(limit, self._integral))  # anti-windup
+            angular += c.ki * self._integral
+        self._last_error, self._last_time = error, now
+        angular = max(-c.max_angular, min(c.max_angular, angular))
+        half_width = state.frame.image.shape[1] / 2.0 if state.frame is not None else 320.0
+        speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / half_width))
+        self.hal.command(speed, angular)
+        self.feedback_message = f"error {error:+.1f} px"
+        return Status.RUNNING
+
+
+class DriveFor(MissionBehaviour):
+    """Drive straight at ``speed`` for ``duration_s`` of HAL time (the report's forward(); sleep())."""
+
+    moves = True
+
+    def __init__(self, name: str, speed: float, duration_s: float) -> None:
+        super().__init__(name)
+        self.speed = speed
+        self.duration_s = duration_s
+        self._start = 0.0
+
+    def initialise(self) -> None:
+        self._start = self.hal.now()
+        self.hal.command(self.speed, 0.0)
+
+    def update(self) -> Status:
+        if self.hal.now() - self._start >= self.duration_s:
+            return Status.SUCCESS
+        self.hal.command(self.speed, 0.0)
+        return Status.RUNNING
+
+
+class TimedTurn(MissionBehaviour):
+    """Turn in place at ``rate`` rad/s for angle/|rate| seconds (no feedback, as in the report)."""
+
+    moves = True
+
+    def __init__(self, name: str, angle_rad: float, rate: float) -> None:
+        super().__init__(name)
+        self.rate = math.copysign(abs(rate), angle_rad)
+        self.duration_s = abs(angle_rad) / abs(rate)
+        self._start = 0.0
+
+    def initialise(self) -> None:
+        self._start = self.hal.now()
+        self.hal.command(0.0, self.rate)
+
+    def update(self) -> Status:
+        if self.hal.now() - self._start >= self.duration_s:
+            self.hal.stop()
+            return Status.SUCCESS
+        self.hal.command(0.0, self.rate)
+        return Status.RUNNING
+
+
+class OdometryTurn(MissionBehaviour):
+    """Turn in place to ``offset_rad`` from the heading at the start of the current delivery.
+
+    Turning back to offset 0 cancels whatever the first turn got wrong. Slows down near the
+    goal so the motor lag does not overshoot; gives up after three times the nominal time.
+    """
+
+    moves = True
+    tolerance = math.radians(0.5)
+
+    def __init__(self, name: str, offset_rad: float, rate: float) -> None:
+        super().__init__(name)
+        self.offset_rad = offset_rad
+        self.rate = abs(rate)
+        self._start = 0.0
+        self._goal = 0.0
+
+    def initialise(self) -> None:
+        odo = self.hal.odometry()
+        pending = self.state.pending
+        if odo is None:
+            raise RuntimeError(f"{self.name}: the backend has no odometry; use delivery.turn_control: timed")
+        if pending is not None and pending.heading0 is None:
+            pending.heading0 = odo.theta
+        base = pending.heading0 if pending is not None and pending.heading0 is not None else odo.theta
+        self._goal = base + self.offset_rad
+        self._start = self.hal.now()
+
+    def update(self) -> Status:
+        odo = self.hal.odometry()
+        assert odo is not None
+        error = wrap_angle(self._goal - odo.theta)
+        if abs(error) <= self.tolerance:
+            self.hal.stop()
+            return Status.SUCCESS
+        nominal = max(abs(self.offset_rad), math.radians(10)) / self.rate
+        if self.hal.now() - self._start > 3.0 * nominal + 2.0:
+            self.hal.stop()
+            self.state.event(self.hal.now(), "turn_timeout", error_deg=math.degrees(error))
+            return Status.SUCCESS
+        speed = min(self.rate, max(0.05, 2.5 * abs(error)))
+        self.hal.command(0.0, math.copysign(speed, error))
+        return Status.RUNNING
+
+
+class CrossPatch(MissionBehaviour):
+    """Drive straight over a patch (the line is hidden under it).
+
+    'timed': for ``duration_s``. 'until_clear': until the patch has ended and the line is
+    seen again, holding the odometry heading if asked; fails the mission if that takes
+    more than ``max_distance_m``.
+    """
+
+    moves = True
+
+    def __init__(self, name: str, cfg: Crossing) -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self._start = 0.0
+        self._heading: float | None = None
+
+    def initialise(self) -> None:
+        self._start = self.hal.now()
+        odo = self.hal.odometry()
+        self._heading = odo.theta if (odo is not None and self.cfg.hold_heading) else None
+        self._drive()
+
+    def _drive(self) -> None:
+        angular = 0.0
+        if self._heading is not None:
+            odo = self.hal.odometry()
+            if odo is not None:
+                angular = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
+        self.hal.command(self.cfg.speed, angular)
+
+    def update(self) -> Status:
+        elapsed = self.hal.now() - self._start
+        if self.cfg.mode == "timed":
+            if elapsed >= self.cfg.duration_s:
+                return Status.SUCCESS
+        else:
+            state = self.state
+            line_seen = state.line is not None and state.line.found
+            if not state.tracker.on_patch and line_seen:
+                return Status.SUCCESS
+            if elapsed * self.cfg.speed > self.cfg.max_distance_m:
+                self.hal.stop()
+                state.failure = f"patch did not end within {self.cfg.max_distance_m:g} m"
+                return Status.FAILURE
+        self._drive()
+        return Status.RUNNING

@@ -1,0 +1,115 @@
+"""The per-run state shared by a mission's behaviours.
+
+One explicit object, handed to every behaviour in ``setup(state=...)``, instead of
+py_trees' process-global blackboard: two runs (or two tests) never share state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hal.base import Frame
+from localization.bayes import LoopBayesFilter
+from perception.colour import NOTHING
+from perception.line import LineObservation
+
+
+@dataclass
+class PatchTracker:
+    """Debounces colour readings into patch episodes (enter after N colour frames, leave after M 'nothing')."""
+
+    enter_frames: int = 1
+    clear_frames: int = 1
+    on_patch: bool = False
+    episode: int = 0
+    handled: int = 0
+    _colour_run: int = 0
+    _nothing_run: int = 0
+    _last_colour: str = NOTHING
+
+    def observe(self, colour: str) -> None:
+        if colour == NOTHING:
+            self._colour_run = 0
+            self._nothing_run += 1
+            if self.on_patch and self._nothing_run >= self.clear_frames:
+                self.on_patch = False
+        else:
+            self._nothing_run = 0
+            self._colour_run = self._colour_run + 1 if colour == self._last_colour else 1
+            if not self.on_patch and self._colour_run >= self.enter_frames:
+                self.on_patch = True
+                self.episode += 1
+        self._last_colour = colour
+
+    @property
+    def unhandled(self) -> bool:
+        return self.on_patch and self.episode != self.handled
+
+    def mark_handled(self) -> None:
+        self.handled = self.episode
+
+
+@dataclass
+class PatchUpdate:
+    """One Bayes update at a patch: what was read, what the filter believed, and the truth if known."""
+
+    index: int
+    time: float
+    reading: str
+    office: int
+    probability: float
+    belief: np.ndarray
+    true_office: int | None
+
+
+@dataclass
+class DeliveryRecord:
+    office: int
+    confidence: float
+    time: float
+    true_office: int | None
+    heading0: float | None = None
+    finished_time: float | None = None
+
+
+@dataclass
+class MissionState:
+    """Everything a run knows; written by behaviours, read by the runner and reports."""
+
+    filter: LoopBayesFilter
+    targets: tuple[int, ...]
+    n_offices: int
+    tracker: PatchTracker = field(default_factory=PatchTracker)
+    # perception, refreshed by Perceive on every new frame
+    frame: Frame | None = None
+    frame_age: float = float("inf")
+    new_frame: bool = False
+    line: LineObservation | None = None
+    reading_rgb: np.ndarray | None = None
+    colour: str = NOTHING
+    colour_distance: float | None = None
+    # localization and delivery
+    updates: list[PatchUpdate] = field(default_factory=list)
+    pending: DeliveryRecord | None = None
+    deliveries: list[DeliveryRecord] = field(default_factory=list)
+    last_checked_colour: str | None = None
+    # outcome: set once; the runner ends the run when either is set
+    finished: str | None = None
+    failure: str | None = None
+    events: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
+    active: str = ""
+
+    @property
+    def delivered_offices(self) -> list[int]:
+        return [d.office for d in self.deliveries]
+
+    @property
+    def remaining_targets(self) -> list[int]:
+        done = set(self.delivered_offices)
+        return [t for t in self.targets if t not in done]
+
+    def event(self, time: float, kind: str, **data: Any) -> None:
+        self.events.append((time, kind, data))

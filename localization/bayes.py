@@ -1,0 +1,123 @@
+"""Discrete Bayes filter over a closed loop of offices (a histogram filter on a ring).
+
+Pure numpy, no I/O. Predict is a circular convolution with the state model's offset
+kernel (one ``np.roll`` per offset: O(N) per step); update multiplies by the column of
+the measurement model for the reading and normalises. The belief never collapses to
+zeros: if a reading is impossible under every state (a zero in the model) the filter
+keeps the predicted belief and counts the event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+CONTROLS = {"backward": -1, "stay": 0, "forward": 1}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    office: int
+    probability: float
+
+
+class LoopBayesFilter:
+    """Belief over N offices on a loop, with reading likelihoods per office colour.
+
+    ``transition[u]`` is a mapping ``offset -> p(x_k+1 = x_k + offset | u)`` for u in
+    {-1, 0, +1}; ``likelihood[z]`` is the vector p(z | x = office i) over offices.
+    """
+
+    def __init__(
+        self,
+        office_colours: Sequence[str],
+        transition: Mapping[int, Mapping[int, float]],
+        measurement: Mapping[str, Mapping[str, float]],
+        *,
+        prior: np.ndarray | None = None,
+        uniform_mix: float = 0.0,
+    ) -> None:
+        self.n = len(office_colours)
+        if self.n < 1:
+            raise ValueError("the map needs at least one office")
+        self._transition = {u: dict(k) for u, k in transition.items()}
+        readings = sorted({z for row in measurement.values() for z in row})
+        self._likelihood = {
+            z: np.array([measurement[c][z] for c in office_colours], dtype=float) for z in readings
+        }
+        self.uniform_mix = float(uniform_mix)
+        self._prior = self._normalised(np.ones(self.n) if prior is None else np.asarray(prior, dtype=float))
+        self.belief = self._prior.copy()
+        self.updates = 0
+        self.impossible_readings = 0
+        self.last_evidence = 1.0
+
+    # -- the filter -------------------------------------------------------------
+
+    def reset(self) -> None:
+        self.belief = self._prior.copy()
+        self.updates = 0
+        self.impossible_readings = 0
+
+    def predict(self, u: int) -> np.ndarray:
+        """p(x_k+1) = sum_d p(d | u) p(x_k = x_k+1 - d): probability mass moves by d offices."""
+        kernel = self._transition[u]
+        out = np.zeros(self.n)
+        for offset, p in kernel.items():
+            if p:
+                out += p * np.roll(self.belief, offset)
+        self.belief = self._normalised(out)
+        return self.belief
+
+    def update(self, reading: str) -> np.ndarray:
+        """Multiply by p(z | x) and normalise; the result is the posterior."""
+        likelihood = self._likelihood[reading]
+        posterior = likelihood * self.belief
+        evidence = float(posterior.sum())
+        self.last_evidence = evidence
+        self.updates += 1
+        if not evidence > 0.0 or not np.isfinite(evidence):
+            self.impossible_readings += 1  # keep the prior belief rather than dividing by zero
+            return self.belief
+        posterior /= evidence
+        if self.uniform_mix:
+            posterior = (1.0 - self.uniform_mix) * posterior + self.uniform_mix / self.n
+        self.belief = posterior
+        return self.belief
+
+    def step(self, u: int, reading: str) -> Estimate:
+        """Predict with ``u`` then update with ``reading`` (the report's order at each office)."""
+        self.predict(u)
+        self.update(reading)
+        return self.estimate()
+
+    def estimate(self) -> Estimate:
+        i = int(np.argmax(self.belief))
+        return Estimate(i, float(self.belief[i]))
+
+    def likelihood(self, reading: str) -> np.ndarray:
+        return self._likelihood[reading]
+
+    @staticmethod
+    def _normalised(v: np.ndarray) -> np.ndarray:
+        total = float(v.sum())
+        if not total > 0.0 or not np.isfinite(total):
+            return np.full(len(v), 1.0 / len(v))
+        return v / total
+
+
+def transition_from_rows(offsets: Sequence[int], rows: Mapping[str, Sequence[float]]) -> dict[int, dict[int, float]]:
+    """Mission state-model rows (forward/stay/backward, one probability per offset) to kernels."""
+    return {CONTROLS[name]: dict(zip(offsets, probs)) for name, probs in rows.items()}
+
+
+def start_prior(n: int, start: int, confidence: float) -> np.ndarray:
+    """Belief just before the first office: ``confidence`` on the office before ``start``.
+
+    The first predict (u = +1) then moves it onto ``start``.
+    """
+    prior = np.full(n, (1.0 - confidence) / max(n - 1, 1))
+    prior[(start - 1) % n] = confidence
+    return prior / prior.sum()

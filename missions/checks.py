@@ -1,0 +1,124 @@
+"""Cross-field checks that a schema alone cannot express, each pointing at the YAML node."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from missions.errors import MissionError
+from missions.loader import LoadedMission
+from missions.schema import Mission, NearestColours, Office
+from missions.yaml_positions import PositionIndex
+
+NOTHING = "nothing"
+TOLERANCE = 1e-6
+
+
+def resolve(spec: Mission, positions: PositionIndex, path: Path) -> LoadedMission:
+    """Check ``spec`` and resolve labels to office indices."""
+
+    def fail(message: str, *field: Any) -> MissionError:
+        return MissionError(message, where=positions.where(tuple(field)), field=".".join(str(f) for f in field))
+
+    known = list(spec.colours.classes)
+    if NOTHING in known:
+        raise fail(f"'{NOTHING}' is reserved for 'no patch'; rename the class", "colours", "classes")
+    if isinstance(spec.colours, NearestColours):
+        for reserved in ("floor", "line"):
+            if reserved in known:
+                raise fail(f"'{reserved}' is given by colours.{reserved}, not as a class", "colours", "classes")
+
+    colours: list[str] = []
+    labels: list[str] = []
+    for i, office in enumerate(spec.map.offices):
+        colour, label = (office.colour, office.label) if isinstance(office, Office) else (office, None)
+        if colour not in known:
+            raise fail(f"unknown colour '{colour}'; expected one of {', '.join(known)} (from colours.classes)",
+                       "map", "offices", i, *(("colour",) if isinstance(office, Office) else ()))
+        colours.append(colour)
+        labels.append(label if label is not None else str(i))
+    if len(set(labels)) != len(labels):
+        dup = next(label for label in labels if labels.count(label) > 1)
+        raise fail(f"office label '{dup}' is used twice; labels must be unique", "map", "offices")
+
+    def office_index(ref: int | str, *field: Any) -> int:
+        if isinstance(ref, bool):
+            raise fail("expected an office index or label", *field)
+        if isinstance(ref, int):
+            if not 0 <= ref < len(colours):
+                raise fail(f"office {ref} is not on the map; expected an index 0..{len(colours) - 1} or a label", *field)
+            return ref
+        if ref in labels:
+            return labels.index(ref)
+        if ref.isdigit() and int(ref) < len(colours):
+            return int(ref)
+        raise fail(f"office '{ref}' is not on the map; expected an index 0..{len(colours) - 1} or one of the labels", *field)
+
+    targets = [office_index(t, "targets", i) for i, t in enumerate(spec.targets)]
+    if len(set(targets)) != len(targets):
+        raise fail("a target is listed twice", "targets")
+    start = office_index(spec.map.start_before, "map", "start_before")
+
+    _check_state_model(spec, fail)
+    _check_measurement_model(spec, set(colours), known, fail)
+    _check_bands(spec, fail)
+    _check_palette(spec, set(colours), fail)
+    return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start)
+
+
+def _check_state_model(spec: Mission, fail: Any) -> None:
+    model = spec.localization.state_model
+    if len(set(model.offsets)) != len(model.offsets):
+        raise fail("offsets must be distinct", "localization", "state_model", "offsets")
+    for name in ("forward", "stay", "backward"):
+        row = getattr(model, name)
+        if len(row) != len(model.offsets):
+            raise fail(f"expected {len(model.offsets)} probabilities (one per offset {model.offsets}), got {len(row)}",
+                       "localization", "state_model", name)
+        total = math.fsum(row)
+        if abs(total - 1.0) > TOLERANCE:
+            raise fail(f"probabilities must sum to 1, they sum to {total:.6g}", "localization", "state_model", name)
+
+
+def _check_measurement_model(spec: Mission, used: set[str], known: list[str], fail: Any) -> None:
+    table = spec.localization.measurement_model
+    readings = [*known, NOTHING]
+    for true_colour in known:
+        if true_colour not in table:
+            if true_colour in used:
+                raise fail(f"no row for colour '{true_colour}'; expected p(z | {true_colour}) for z in {', '.join(readings)}",
+                           "localization", "measurement_model")
+    for true_colour, row in table.items():
+        if true_colour not in known:
+            raise fail(f"unknown colour '{true_colour}'; expected one of {', '.join(known)}",
+                       "localization", "measurement_model", true_colour)
+        for z in row:
+            if z not in readings:
+                raise fail(f"unknown reading '{z}'; expected one of {', '.join(readings)}",
+                           "localization", "measurement_model", true_colour, z)
+        missing = [z for z in readings if z not in row]
+        if missing:
+            raise fail(f"missing readings {', '.join(missing)}; every row needs all of {', '.join(readings)}",
+                       "localization", "measurement_model", true_colour)
+        total = math.fsum(row.values())
+        if abs(total - 1.0) > TOLERANCE:
+            raise fail(f"p(z | {true_colour}) must sum to 1 over the readings, it sums to {total:.6g}",
+                       "localization", "measurement_model", true_colour)
+
+
+def _check_bands(spec: Mission, fail: Any) -> None:
+    for field, band in (("line", spec.perception.line.band), ("colour", spec.perception.colour.band)):
+        top, bottom = band.rows
+        if not top < bottom:
+            raise fail(f"expected top < bottom, got [{top}, {bottom}]", "perception", field, "band", "rows")
+    sp = spec.line_following.setpoint_px
+    width = spec.sim.camera.width
+    if sp >= width:
+        raise fail(f"setpoint {sp} is outside the {width}-pixel-wide image", "line_following", "setpoint_px")
+
+
+def _check_palette(spec: Mission, used: set[str], fail: Any) -> None:
+    for name in sorted(used | {"floor", "line"}):
+        if name not in spec.sim.palette:
+            raise fail(f"no colour for '{name}'; the palette needs floor, line and every map colour", "sim", "palette")

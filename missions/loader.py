@@ -1,0 +1,175 @@
+"""Read a mission file into a validated, resolved :class:`LoadedMission`.
+
+Three layers, each with errors that name file:line:column and the field:
+YAML syntax (:mod:`missions.yaml_positions`), the schema (:mod:`missions.schema`, via
+pydantic), and cross-field checks (:mod:`missions.checks`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pydantic
+from pydantic import BaseModel
+
+from missions.errors import MissionError
+from missions.schema import Mission
+from missions.yaml_positions import PositionIndex, load_with_positions
+
+
+@dataclass(frozen=True)
+class LoadedMission:
+    """A mission with its map resolved to indices, plus where it came from."""
+
+    spec: Mission
+    path: Path
+    positions: PositionIndex
+    colours: tuple[str, ...]  # colour of each office, in driving order
+    labels: tuple[str, ...]  # label of each office (its index when unlabelled)
+    targets: tuple[int, ...]  # office indices to deliver to
+    start_before: int
+
+    @property
+    def n_offices(self) -> int:
+        return len(self.colours)
+
+    @property
+    def base_dir(self) -> Path:
+        return self.path.parent
+
+    def where(self, *field: Any) -> str:
+        return self.positions.where(tuple(field))
+
+
+def load_mission(path: str | Path) -> LoadedMission:
+    """Load and validate ``path``; raise :class:`MissionError` on any problem."""
+    path = Path(path)
+    file = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MissionError("no such file; expected a mission YAML file", where=file) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MissionError(f"cannot read the file ({exc})", where=file) from None
+    return load_mission_text(text, file, base_path=path)
+
+
+def load_mission_text(text: str, file: str = "<mission>", base_path: Path | None = None) -> LoadedMission:
+    data, positions = load_with_positions(text, file)
+    if not isinstance(data, dict):
+        raise MissionError(
+            f"expected a mapping of mission fields at the top level, got {type(data).__name__}",
+            where=positions.where(()),
+        )
+    try:
+        spec = Mission.model_validate(data)
+    except pydantic.ValidationError as exc:
+        raise _first_error(exc, data, positions) from None
+    from missions.checks import resolve  # local: checks imports LoadedMission
+
+    return resolve(spec, positions, base_path or Path(file))
+
+
+# --------------------------------------------------------------- error mapping
+
+
+def _first_error(exc: pydantic.ValidationError, data: Any, positions: PositionIndex) -> MissionError:
+    errors = exc.errors(include_url=False)
+    # Prefer the most specific problem: unknown keys and missing fields before union noise.
+    order = {"extra_forbidden": 0, "missing": 1}
+    error = sorted(errors, key=lambda e: order.get(e["type"], 2))[0]
+    loc = _data_path(error["loc"], data)
+    dotted = ".".join(str(p) for p in loc) or "(top level)"
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        allowed = _allowed_fields(error["loc"][:-1])
+        name = str(loc[-1]) if loc else ""
+        hint = ""
+        close = difflib.get_close_matches(name, allowed, n=1)
+        if close:
+            hint = f"; did you mean '{close[0]}'?"
+        expected = f"expected one of: {', '.join(allowed)}" if allowed else "no fields are allowed here"
+        return MissionError(f"unknown field ({expected}){hint}", where=positions.where(loc, key=True), field=dotted)
+    if kind == "missing":
+        return MissionError("required field is missing", where=positions.where(loc[:-1]), field=dotted)
+    got = error.get("input")
+    got_text = _short(got)
+    msg = error["msg"]
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        msg = msg.replace("Input tag", "value")
+    return MissionError(f"{msg} (got {got_text})", where=positions.where(loc), field=dotted)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _data_path(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
+    """Drop pydantic's union tags and type names from ``loc``: keep only real data keys."""
+    out: list[Any] = []
+    node = data
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            out.append(part)
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            out.append(part)
+            node = node[part]
+        elif isinstance(node, (dict, list)) and part == loc[-1] and not isinstance(part, int):
+            out.append(part)  # a missing or unknown key: keep it for the message
+        # else: a tag such as 'thresholds' or 'list[...]'; skip
+    return tuple(out)
+
+
+def _allowed_fields(loc: tuple[Any, ...]) -> list[str]:
+    """Field names of the model reached by following ``loc`` (with pydantic's tags) from Mission."""
+    tp: Any = Mission
+    for part in loc:
+        tp = _strip(tp)
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            field = tp.model_fields.get(str(part))
+            if field is None:
+                return []
+            tp = field.annotation
+            continue
+        origin = typing.get_origin(tp)
+        if origin is typing.Union:
+            tp = _union_member(tp, part)
+            if tp is None:
+                return []
+            continue
+        if origin in (dict, list):
+            tp = typing.get_args(tp)[-1]
+            continue
+        return []
+    tp = _strip(tp)
+    if typing.get_origin(tp) is typing.Union:
+        return []
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return list(tp.model_fields)
+    return []
+
+
+def _strip(tp: Any) -> Any:
+    while typing.get_origin(tp) is typing.Annotated:
+        tp = typing.get_args(tp)[0]
+    return tp
+
+
+def _union_member(tp: Any, tag: Any) -> Any:
+    for member in typing.get_args(tp):
+        meta = getattr(member, "__metadata__", ())
+        if any(getattr(m, "tag", None) == tag for m in meta):
+            return _strip(member)
+        inner = _strip(member)
+        if isinstance(inner, type) and issubclass(inner, BaseModel):
+            for key in ("method", "kind"):
+                field = inner.model_fields.get(key)
+                if field is not None and tag in typing.get_args(field.annotation):
+                    return inner
+    return None

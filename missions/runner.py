@@ -1,0 +1,163 @@
+"""Tick a compiled mission over a backend until it finishes, fails or is interrupted.
+
+Whatever way the loop ends (finished, failed, exception, Ctrl-C, SIGTERM) the last thing
+sent to the wheels is a zero command.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import py_trees
+
+from behaviours.state import MissionState
+from hal.base import Backend
+from missions.compiler import CompiledMission
+
+LOCALIZED = 0.9  # belief on the true office that counts as "localized"
+
+
+class Interrupted(Exception):
+    """Raised from a signal handler (SIGINT/SIGTERM) to end a run cleanly."""
+
+
+@dataclass
+class RunResult:
+    outcome: str  # completed | failed | interrupted
+    reason: str
+    state: MissionState
+    sim_time_s: float
+    wall_time_s: float
+    ticks: int
+    simulated: bool
+    mission_name: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        return {"completed": 0, "failed": 1, "interrupted": 130}[self.outcome]
+
+    def summary(self) -> dict[str, Any]:
+        s = self.state
+        deliveries = []
+        for d in s.deliveries:
+            item: dict[str, Any] = {"office": d.office, "confidence": round(d.confidence, 4), "time_s": round(d.time, 3)}
+            if self.simulated:
+                item["true_office"] = d.true_office
+            deliveries.append(item)
+        out: dict[str, Any] = {
+            "mission": self.mission_name,
+            "outcome": self.outcome,
+            "reason": self.reason,
+            "targets": list(s.targets),
+            "delivered": s.delivered_offices,
+            "deliveries": deliveries,
+            "offices_visited": len(s.updates),
+            "readings": [u.reading for u in s.updates],
+            "sim_time_s": round(self.sim_time_s, 3),
+            "wall_time_s": round(self.wall_time_s, 3),
+            "ticks": self.ticks,
+        }
+        if self.simulated:
+            out["false_deliveries"] = false_deliveries(s)
+            out["missed_targets"] = missed_targets(s)
+            out["offices_to_localize"] = offices_to_localize(s)
+            out["true_offices"] = [u.true_office for u in s.updates]
+        out.update(self.extra)
+        return out
+
+
+def false_deliveries(state: MissionState) -> list[dict[str, Any]]:
+    """Deliveries made where the robot was not at the office it believed, or not at a target."""
+    return [
+        {"office": d.office, "true_office": d.true_office}
+        for d in state.deliveries
+        if d.true_office != d.office or d.true_office not in state.targets
+    ]
+
+
+def missed_targets(state: MissionState) -> list[int]:
+    reached = {d.true_office for d in state.deliveries if d.true_office == d.office}
+    return [t for t in state.targets if t not in reached]
+
+
+def offices_to_localize(state: MissionState) -> int | None:
+    """Patch count at which the belief first puts >= 0.9 on the true office."""
+    for update in state.updates:
+        if update.true_office is not None and update.belief[update.true_office] >= LOCALIZED:
+            return update.index
+    return None
+
+
+def run_mission(
+    compiled: CompiledMission,
+    hal: Backend,
+    *,
+    max_time_s: float | None = None,
+    state: MissionState | None = None,
+    on_tick: Callable[[MissionState, float], None] | None = None,
+) -> RunResult:
+    """Run to the end. ``max_time_s`` bounds the run on the HAL clock."""
+    mission = compiled.mission
+    state = state or compiled.new_state()
+    period = 1.0 / mission.spec.runner.tick_hz
+    root = compiled.root
+    ticks = 0
+    wall0 = time.monotonic()
+    outcome, reason = "failed", "not started"
+    t0 = 0.0
+    try:
+        hal.start()
+        t0 = hal.now()
+        _setup(root, hal, state)
+        while True:
+            root.tick_once()
+            ticks += 1
+            state.active = _active_leaf(root)
+            if on_tick is not None:
+                on_tick(state, hal.now() - t0)
+            if state.failure is not None:
+                outcome, reason = "failed", state.failure
+                break
+            if state.finished is not None:
+                missing = state.remaining_targets if mission.spec.stop_when.all_delivered else []
+                if missing:
+                    outcome, reason = "failed", f"{state.finished} with targets {missing} not delivered"
+                else:
+                    outcome, reason = "completed", state.finished
+                break
+            if max_time_s is not None and hal.now() - t0 >= max_time_s:
+                outcome, reason = "failed", f"--max-time of {max_time_s:g} s reached"
+                break
+            hal.advance(period)
+    except (KeyboardInterrupt, Interrupted):
+        outcome, reason = "interrupted", "interrupted by the user"
+    finally:
+        _stop_everything(root, hal)
+    sim_time = hal.now() - t0
+    return RunResult(outcome, reason, state, sim_time, time.monotonic() - wall0, ticks,
+                     hal.ground_truth() is not None, mission.spec.name)
+
+
+def _setup(root: Any, hal: Backend, state: MissionState) -> None:
+    """py_trees' setup_with_descendants, with the HAL and the run state for every node."""
+    for node in root.iterate():
+        node.setup(hal=hal, state=state)
+
+
+def _active_leaf(root: Any) -> str:
+    tip = root.tip()
+    return tip.name if tip is not None else ""
+
+
+def _stop_everything(root: Any, hal: Backend) -> None:
+    """Stop the tree (each motion leaf stops the wheels), then command zero and close."""
+    try:
+        root.stop(py_trees.common.Status.INVALID)
+    finally:
+        try:
+            hal.stop()
+        finally:
+            hal.close()

@@ -1,0 +1,151 @@
+"""What office colour is under the camera?
+
+``read_colour`` averages a band of rows (the course's colour sensor); a classifier turns
+that mean into a colour name or :data:`NOTHING`:
+
+- :class:`ThresholdClassifier`: the report's Table 1, inclusive RGB boxes tried in the
+  listed order (the boxes overlap, so order decides; kept faithful as the baseline);
+- :class:`NearestClassifier`: nearest calibrated reference after a per-channel gain that
+  maps the floor seen now back onto the calibration floor (follows dimming and casts),
+  with a reject distance, a margin against straddling two colours, and the whole
+  floor-to-line segment as a "nothing" candidate (a floor reading with some tape in it).
+
+Pure functions and small stateful classes over numpy arrays; no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from missions.schema import ColourReading, NearestColours, ThresholdColours
+from perception.line import band_rows, chroma, grey_percentile
+
+NOTHING = "nothing"
+
+#: ``read_floor``: floor pixels must be at least this fraction of the band's bright level.
+FLOOR_BRIGHTNESS = 0.75
+#: ``read_floor``: fewer floor pixels than this fraction of the band gives None.
+MIN_FLOOR_FRACTION = 0.2
+#: Guard against a dark (or zero) floor reading blowing up the gains.
+_MIN_FLOOR_LEVEL = 1.0
+
+
+def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
+    """Mean RGB (3,) float64 over the band's rows, all columns."""
+    band = image[band_rows(image.shape[0], reading.band)]
+    return np.array(cv2.mean(band)[:3], dtype=np.float64)
+
+
+def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45.0) -> np.ndarray | None:
+    """Mean RGB of the band's bright, unsaturated pixels (the floor), None if too few.
+
+    Used between patches to follow lighting drift; on a washed-out light patch it would
+    return the patch, so call it only while no patch is being read.
+    """
+    band = image[band_rows(image.shape[0], reading.band)]
+    grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
+    unsaturated = cv2.threshold(chroma(band), max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
+    if cv2.countNonZero(unsaturated) < MIN_FLOOR_FRACTION * grey.size:
+        return None
+    bright = grey_percentile(grey, unsaturated, 90.0)
+    dim = cv2.threshold(grey, FLOOR_BRIGHTNESS * bright, 1, cv2.THRESH_BINARY)[1]  # 1 if bright enough
+    mask = cv2.bitwise_and(unsaturated, dim)
+    if cv2.countNonZero(mask) < MIN_FLOOR_FRACTION * grey.size:
+        return None
+    return np.array(cv2.mean(band, mask)[:3], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Classification:
+    """A decision with its fit: distances are RGB units after normalisation (NaN if n/a).
+
+    ``nearest`` is the nearest candidate (a class, or NOTHING for the floor-line segment),
+    even when the decision is NOTHING.
+    """
+
+    colour: str
+    distance: float
+    second_distance: float
+    nearest: str
+
+
+class ThresholdClassifier:
+    """The report's Table 1: inclusive boxes in listed order, first match wins."""
+
+    def __init__(self, spec: ThresholdColours) -> None:
+        self._boxes = [
+            (name, np.array([box.r, box.g, box.b], dtype=np.float64)) for name, box in spec.classes.items()
+        ]
+
+    def classify_detail(self, rgb: np.ndarray) -> Classification:
+        x = np.asarray(rgb, dtype=np.float64)
+        for name, box in self._boxes:
+            if bool(np.all((box[:, 0] <= x) & (x <= box[:, 1]))):
+                return Classification(name, math.nan, math.nan, name)
+        return Classification(NOTHING, math.nan, math.nan, NOTHING)
+
+    def classify(self, rgb: np.ndarray) -> str:
+        return self.classify_detail(rgb).colour
+
+    def observe_floor(self, rgb: np.ndarray | None) -> None:
+        """Fixed thresholds do not follow the light (that is their weakness)."""
+
+
+def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Euclidean distance from point x to the segment [a, b]."""
+    ab = b - a
+    denom = float(ab @ ab)
+    t = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((x - a) @ ab) / denom))
+    return float(np.linalg.norm(x - (a + t * ab)))
+
+
+class NearestClassifier:
+    """Nearest reference colour after floor-referenced white balance, with rejection."""
+
+    def __init__(self, spec: NearestColours) -> None:
+        self.spec = spec
+        self._floor_ref = np.array(spec.floor, dtype=np.float64)
+        self._line_ref = np.array(spec.line, dtype=np.float64)
+        self._names = list(spec.classes)
+        self._refs = np.array([ref.rgb for ref in spec.classes.values()], dtype=np.float64)
+        self.floor_seen = self._floor_ref.copy()
+        self.last: Classification | None = None
+
+    def observe_floor(self, rgb: np.ndarray | None) -> None:
+        """Move the tracked floor colour towards a floor reading (EMA); None is ignored."""
+        if rgb is None or not self.spec.track_floor:
+            return
+        rate = self.spec.floor_tracking_rate
+        self.floor_seen = (1.0 - rate) * self.floor_seen + rate * np.asarray(rgb, dtype=np.float64)
+
+    def gains(self) -> np.ndarray:
+        """Per-channel gains that map the floor seen now onto the calibration floor."""
+        return self._floor_ref / np.maximum(self.floor_seen, _MIN_FLOOR_LEVEL)
+
+    def classify_detail(self, rgb: np.ndarray) -> Classification:
+        x = np.asarray(rgb, dtype=np.float64) * self.gains()
+        dists = np.linalg.norm(self._refs - x, axis=1)
+        names = [*self._names, NOTHING]
+        dists = np.append(dists, _segment_distance(x, self._floor_ref, self._line_ref))
+        order = np.argsort(dists, kind="stable")
+        best, second = float(dists[order[0]]), float(dists[order[1]])
+        nearest = names[order[0]]
+        ok = nearest != NOTHING and best <= self.spec.max_distance and second - best >= self.spec.margin
+        self.last = Classification(nearest if ok else NOTHING, best, second, nearest)
+        return self.last
+
+    def classify(self, rgb: np.ndarray) -> str:
+        return self.classify_detail(rgb).colour
+
+
+def make_classifier(spec: ThresholdColours | NearestColours) -> ThresholdClassifier | NearestClassifier:
+    """The classifier the mission's ``colours.method`` asks for."""
+    if isinstance(spec, ThresholdColours):
+        return ThresholdClassifier(spec)
+    if isinstance(spec, NearestColours):
+        return NearestClassifier(spec)
+    raise TypeError(f"expected ThresholdColours or NearestColours, got {type(spec).__name__}")

@@ -1,0 +1,148 @@
+"""Where is the tape line in the camera image?
+
+Two detectors over a horizontal band of rows near the bottom of the image:
+
+- ``column``: the report's/course's method, kept faithful on purpose (it is the baseline
+  the robust one is measured against): darkest column of the smoothed band mean, an
+  integer, and it always "finds" a line, even on bare floor or a dark patch.
+- ``robust``: darkness relative to the floor seen in the same band, saturated (patch)
+  pixels excluded, a lost-line verdict, and a sub-pixel centroid.
+
+Pure functions over RGB ``uint8`` (H, W, 3) arrays; no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from missions.schema import Band, LineDetector
+
+#: Percentile of the band's valid grey levels taken as the floor level. High, because the
+#: tape can cover half of the valid pixels when a patch hides part of the band.
+FLOOR_PERCENTILE = 90.0
+#: A column with fewer valid (unsaturated) pixels than this fraction of the band rows is 0.
+MIN_COLUMN_VALID = 0.25
+#: The line is lost when fewer than this fraction of the band's pixels are valid.
+MIN_BAND_VALID = 0.15
+
+
+@dataclass(frozen=True)
+class LineObservation:
+    """One line reading: column position (0 = left), darkness contrast, width in columns."""
+
+    found: bool
+    position_px: float | None
+    contrast: float
+    width_px: float
+
+
+def band_rows(height: int, band: Band) -> slice:
+    """Image rows of ``band`` (fractions of the height), never empty."""
+    top, bottom = sorted(band.rows)
+    r0 = min(int(round(top * height)), height - 1)
+    r1 = max(int(round(bottom * height)), r0 + 1)
+    return slice(r0, min(r1, height))
+
+
+def chroma(band: np.ndarray) -> np.ndarray:
+    """Per-pixel max-min of RGB (uint8): ~0 for floor and tape, large for a patch."""
+    r, g, b = cv2.split(band)
+    return cv2.subtract(cv2.max(cv2.max(r, g), b), cv2.min(cv2.min(r, g), b))
+
+
+def grey_percentile(grey: np.ndarray, mask: np.ndarray, percentile: float) -> int:
+    """Percentile of uint8 ``grey`` over nonzero ``mask`` pixels (histogram, no sort)."""
+    hist = cv2.calcHist([grey], [0], mask, [256], [0, 256]).ravel()
+    return int(np.searchsorted(np.cumsum(hist), percentile / 100.0 * hist.sum()))
+
+
+def smooth(profile: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving average of ``width`` columns, same length, edge-aware.
+
+    An even width uses half weights at both ends so the kernel stays symmetric (no
+    half-pixel shift); at the image edges the mean is over the columns that exist.
+    """
+    profile = np.asarray(profile, dtype=np.float64)
+    if width <= 1:
+        return profile.copy()
+    if width % 2:
+        kernel = np.ones(width)
+    else:
+        kernel = np.ones(width + 1)
+        kernel[0] = kernel[-1] = 0.5
+    total = np.convolve(profile, kernel, mode="same")
+    norm = np.convolve(np.ones_like(profile), kernel, mode="same")
+    return total / norm
+
+
+def _region(profile: np.ndarray, peak: int, level: float) -> tuple[int, int]:
+    """Inclusive [left, right] of the contiguous run around ``peak`` with profile > level."""
+    below = np.flatnonzero(profile <= level)
+    k = int(np.searchsorted(below, peak))
+    left = int(below[k - 1]) + 1 if k > 0 else 0
+    right = int(below[k]) - 1 if k < below.size else profile.size - 1
+    return left, right
+
+
+def find_line_column(image: np.ndarray, band: Band, smoothing_px: int) -> LineObservation:
+    """The report's line index: darkest column of the smoothed band mean (always found)."""
+    grey = cv2.cvtColor(image[band_rows(image.shape[0], band)], cv2.COLOR_RGB2GRAY)
+    mean = cv2.reduce(grey, 0, cv2.REDUCE_AVG, dtype=cv2.CV_32F).ravel()
+    profile = smooth(mean, smoothing_px)
+    darkest = int(np.argmin(profile))
+    # contrast/width only describe the reading; the method itself ignores them.
+    contrast = float(np.median(profile) - profile[darkest])
+    width = 0.0
+    if contrast > 0.0:
+        left, right = _region(-profile, darkest, -(profile[darkest] + contrast / 2.0))
+        width = float(right - left + 1)
+    return LineObservation(True, float(darkest), contrast, width)
+
+
+def _lost(contrast: float = 0.0) -> LineObservation:
+    return LineObservation(False, None, contrast, 0.0)
+
+
+def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
+    """Sub-pixel line centre from floor-relative darkness of unsaturated band pixels."""
+    band = image[band_rows(image.shape[0], cfg.band)]
+    rows = band.shape[0]
+    grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
+    # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
+    valid = cv2.threshold(chroma(band), cfg.max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
+    n_valid = int(cv2.countNonZero(valid))
+    if n_valid < MIN_BAND_VALID * grey.size:
+        return _lost()
+
+    floor = grey_percentile(grey, valid, FLOOR_PERCENTILE)
+    dark = cv2.subtract(cv2.bitwise_not(grey), 255.0 - floor)  # floor - grey, clipped at 0
+    dark = cv2.multiply(dark, valid)
+    sums = cv2.reduce(dark, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    counts = cv2.reduce(valid, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    enough = counts >= max(1.0, MIN_COLUMN_VALID * rows)
+    raw = np.where(enough, sums / np.maximum(counts, 1), 0.0)
+
+    profile = smooth(raw, cfg.smoothing_px)
+    peak = int(np.argmax(profile))
+    contrast = float(profile[peak])
+    if contrast < cfg.min_contrast or contrast <= 0.0:
+        return _lost(contrast)
+    half = contrast / 2.0
+    left, right = _region(profile, peak, half)
+    # Weight by darkness above the half level: columns at the region's rounded edges then
+    # carry ~no weight, so the centroid is not biased by where the edges fall.
+    weights = profile[left : right + 1] - half
+    centre = left + float(np.dot(weights, np.arange(weights.size)) / weights.sum())
+    return LineObservation(True, centre, contrast, float(right - left + 1))
+
+
+def detect_line(image: np.ndarray, cfg: LineDetector) -> LineObservation:
+    """Run the detector the mission asks for (``cfg.method``)."""
+    if cfg.method == "column":
+        return find_line_column(image, cfg.band, cfg.smoothing_px)
+    if cfg.method == "robust":
+        return find_line_robust(image, cfg)
+    raise ValueError(f"unknown line detector method {cfg.method!r}; expected 'column' or 'robust'")
