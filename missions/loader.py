@@ -100,7 +100,16 @@ def _first_error(exc: pydantic.ValidationError, data: Any, positions: PositionIn
     got_text = _short(got)
     msg = error["msg"]
     if kind in ("union_tag_invalid", "union_tag_not_found"):
-        msg = msg.replace("Input tag", "value")
+        ctx = error.get("ctx", {})
+        key = str(ctx.get("discriminator", "")).strip("'")
+        if key and isinstance(got, dict):
+            field_loc = (*loc, key) if key in got else loc
+            expected = ctx.get("expected_tags") or ", ".join(repr(t) for t in _tags(error["loc"]))
+            if key not in got:
+                return MissionError(f"required field '{key}' is missing; expected one of {expected}",
+                                    where=positions.where(loc), field=".".join(str(p) for p in (*loc, key)))
+            return MissionError(f"expected one of {expected}, got {got.get(key)!r}", where=positions.where(field_loc),
+                                field=".".join(str(p) for p in field_loc))
     return MissionError(f"{msg} (got {got_text})", where=positions.where(loc), field=dotted)
 
 
@@ -153,6 +162,25 @@ def _allowed_fields(loc: tuple[Any, ...]) -> list[str]:
     if isinstance(tp, type) and issubclass(tp, BaseModel):
         return list(tp.model_fields)
     return []
+
+
+def _tags(loc: tuple[Any, ...]) -> list[str]:
+    """The discriminator values a union at ``loc`` accepts (for 'field is missing' messages)."""
+    tp: Any = Mission
+    for part in loc:
+        tp = _strip(tp)
+        if isinstance(tp, type) and issubclass(tp, BaseModel) and str(part) in tp.model_fields:
+            tp = tp.model_fields[str(part)].annotation
+        else:
+            return []
+    tags: list[str] = []
+    for member in typing.get_args(_strip(tp)):
+        inner = _strip(member)
+        if isinstance(inner, type) and issubclass(inner, BaseModel):
+            for key in ("method", "kind"):
+                if key in inner.model_fields:
+                    tags.extend(typing.get_args(inner.model_fields[key].annotation))
+    return tags
 
 
 def _strip(tp: Any) -> Any:
