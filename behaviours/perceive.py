@@ -51,6 +51,8 @@ class Perceive(MissionBehaviour):
             floor = read_floor(image, self.colour_cfg)
             if floor is not None:
                 self.classifier.observe_floor(floor)
+        if state.pending is not None:
+            return py_trees.common.Status.SUCCESS  # mid-delivery the camera swings off the patch and back
         was_on = state.tracker.on_patch
         state.tracker.observe(detail.colour)
         if state.tracker.on_patch and not was_on:

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from missions.schema import ColourReading, NearestColours, ThresholdColours
-from perception.line import band_rows, chroma, grey_percentile
+from perception.line import band_rows, chroma, grey_percentile, sampled_rows
 
 NOTHING = "nothing"
 
@@ -46,7 +46,7 @@ def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45
     Used between patches to follow lighting drift; on a washed-out light patch it would
     return the patch, so call it only while no patch is being read.
     """
-    band = image[band_rows(image.shape[0], reading.band)]
+    band = sampled_rows(image, reading.band)
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     unsaturated = cv2.threshold(chroma(band), max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
     if cv2.countNonZero(unsaturated) < MIN_FLOOR_FRACTION * grey.size:

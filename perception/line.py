@@ -27,11 +27,19 @@ FLOOR_PERCENTILE = 90.0
 MIN_COLUMN_VALID = 0.25
 #: The line is lost when fewer than this fraction of the band's pixels are valid.
 MIN_BAND_VALID = 0.15
+#: The robust detector reads at most this many evenly spaced rows of the band: the tape
+#: runs across the rows, so more rows only average noise that is already small.
+MAX_BAND_ROWS = 24
 
 
 @dataclass(frozen=True)
 class LineObservation:
-    """One line reading: column position (0 = left), darkness contrast, width in columns."""
+    """One line reading: column position (0 = left), darkness contrast, width in columns.
+
+    ``contrast`` is grey levels (robust: peak smoothed darkness below the floor; column:
+    median minus darkest of the smoothed band mean); ``width_px`` is the dark run's width
+    at half contrast (0 when lost).
+    """
 
     found: bool
     position_px: float | None
@@ -45,6 +53,13 @@ def band_rows(height: int, band: Band) -> slice:
     r0 = min(int(round(top * height)), height - 1)
     r1 = max(int(round(bottom * height)), r0 + 1)
     return slice(r0, min(r1, height))
+
+
+def sampled_rows(image: np.ndarray, band: Band, max_rows: int = MAX_BAND_ROWS) -> np.ndarray:
+    """The band's rows, every k-th so that at most ``max_rows`` remain (a view, no copy)."""
+    rows = band_rows(image.shape[0], band)
+    step = max(1, -(-(rows.stop - rows.start) // max_rows))
+    return image[rows.start : rows.stop : step]
 
 
 def chroma(band: np.ndarray) -> np.ndarray:
@@ -108,7 +123,7 @@ def _lost(contrast: float = 0.0) -> LineObservation:
 
 def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     """Sub-pixel line centre from floor-relative darkness of unsaturated band pixels."""
-    band = image[band_rows(image.shape[0], cfg.band)]
+    band = sampled_rows(image, cfg.band)
     rows = band.shape[0]
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
@@ -136,7 +151,10 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     # carry ~no weight, so the centroid is not biased by where the edges fall.
     weights = profile[left : right + 1] - half
     centre = left + float(np.dot(weights, np.arange(weights.size)) / weights.sum())
-    return LineObservation(True, centre, contrast, float(right - left + 1))
+    # Width at half maximum of the unsmoothed profile (smoothing widens a narrow tape).
+    top = left + int(np.argmax(raw[left : right + 1]))
+    w_left, w_right = _region(raw, top, raw[top] / 2.0)
+    return LineObservation(True, centre, contrast, float(w_right - w_left + 1))
 
 
 def detect_line(image: np.ndarray, cfg: LineDetector) -> LineObservation:

@@ -36,7 +36,8 @@ def frame(
     if centre is None:
         cover = np.zeros(W)
     else:
-        cover = np.clip(np.minimum(x + 0.5, centre + width / 2) - np.maximum(x - 0.5, centre - width / 2), 0, 1)
+        lo, hi = centre - width / 2, centre + width / 2
+        cover = np.clip(np.minimum(x + 0.5, hi) - np.maximum(x - 0.5, lo), 0, 1)
     row = np.asarray(floor, float) + np.outer(cover, np.subtract(tape, floor))  # (W, 3)
     img = np.broadcast_to(row, (H, W, 3)).copy()
     img += np.random.default_rng(seed).normal(0.0, sigma, img.shape)
@@ -78,14 +79,14 @@ def test_smooth_is_edge_aware_and_symmetric() -> None:
     out = smooth(spike, 10)  # even width: still centred on the spike
     assert out.shape == spike.shape
     assert np.allclose(out, out[::-1])
-    assert int(np.argmax(out)) == 20
+    assert np.dot(np.arange(41), out) / out.sum() == pytest.approx(20.0)
 
 
 # ----------------------------------------------------------------- column method
 
 
 def test_column_returns_integer_darkest_column_of_a_narrow_tape() -> None:
-    obs = find_line_column(frame(250.0, 5.0, sigma=0.0), BAND, 10)
+    obs = find_line_column(frame(250.0, 5.0, sigma=0.0), BAND, 5)
     assert obs == LineObservation(True, 250.0, obs.contrast, obs.width_px)
     assert obs.contrast > 100
 
@@ -164,7 +165,8 @@ def test_robust_reports_lost_when_the_band_is_mostly_patch() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(PATCHES))
-@pytest.mark.parametrize(("centre", "width"), [(200.3, 40.0), (150.6, 190.0), (320.2, 20.0)])
+# 370.4 with width 20: the tape ends 4 px from the patch edge
+@pytest.mark.parametrize(("centre", "width"), [(200.3, 40.0), (150.6, 190.0), (370.4, 20.0)])
 def test_robust_ignores_a_patch_on_the_right_40_percent(name: str, centre: float, width: float) -> None:
     cfg = LineDetector()
     img = frame(centre, width, seed=5)

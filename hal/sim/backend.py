@@ -15,7 +15,7 @@ import numpy as np
 from hal.base import Backend, Frame, GroundTruth, Odometry, Pose
 from hal.sim.camera import PinholeCamera, PoseTuple
 from hal.sim.kinematics import DifferentialDrive
-from hal.sim.lighting import NEUTRAL, LightingSchedule, Multipliers, NoiseBank, lighting_lut
+from hal.sim.lighting import NEUTRAL, LightingSchedule, Multipliers, NoiseBank, apply_lighting, lit_colour
 from hal.sim.world import World
 from missions.errors import BackendError
 from missions.schema import SimSpec
@@ -36,7 +36,7 @@ class FloorRenderer:
     """One warp of the floor image per frame, then lighting, then noise.
 
     With steady lighting the lit floor is cached, so lighting costs nothing per frame; while
-    the light changes every frame a per-channel lookup table is applied to the output instead.
+    the light changes every frame it is applied to the warped frame instead.
     """
 
     def __init__(self, world: World, camera: PinholeCamera, floor_rgb: tuple[int, int, int]) -> None:
@@ -45,6 +45,7 @@ class FloorRenderer:
         self.floor = np.ascontiguousarray(world.floor, dtype=np.uint8)
         self.floor_rgb = floor_rgb
         self._buffer = np.empty((camera.height, camera.width, 3), np.uint8)
+        self._lit_buffer = np.empty_like(self._buffer)
         self._last_multipliers: Multipliers | None = None
         self._lit_key: Multipliers = NEUTRAL
         self._lit_floor = self.floor
@@ -71,9 +72,8 @@ class FloorRenderer:
         sky = self.camera.sky_rows
         if sky:
             self._buffer[:sky] = border
-        if not steady:
-            cv2.LUT(self._buffer, lighting_lut(multipliers), dst=self._buffer)
-        out = noise.add(self._buffer, key) if noise is not None else self._buffer.copy()
+        shown = self._buffer if steady else apply_lighting(self._buffer, multipliers, dst=self._lit_buffer)
+        out = noise.add(shown, key) if noise is not None else shown.copy()
         out.flags.writeable = False
         return out
 
@@ -82,9 +82,8 @@ class FloorRenderer:
             if multipliers == NEUTRAL:
                 self._lit_floor, self._lit_rgb = self.floor, self.floor_rgb
             else:
-                lut = lighting_lut(multipliers)
-                self._lit_floor = cv2.LUT(self.floor, lut)
-                self._lit_rgb = tuple(int(lut[c, 0, i]) for i, c in enumerate(self.floor_rgb))  # type: ignore[assignment]
+                self._lit_floor = apply_lighting(self.floor, multipliers)
+                self._lit_rgb = lit_colour(self.floor_rgb, multipliers)
             self._lit_key = multipliers
         return self._lit_floor, self._lit_rgb
 

@@ -2,8 +2,8 @@
 
 Why: colour classifiers that work under constant, noise-free light fail on the real robot
 (exposure drift, white-balance casts, sensor noise), so the simulator reproduces them.
-Both effects cost well under a millisecond per 640x480 frame: lighting is a per-channel
-lookup table, noise is two saturating uint8 adds from a pre-generated bank.
+Both effects cost well under a millisecond per 640x480 frame: lighting is one diagonal colour
+transform, noise is two saturating uint8 adds from a pre-generated bank.
 """
 
 from __future__ import annotations
@@ -49,16 +49,17 @@ class LightingSchedule:
     def __init__(self, lighting: Lighting) -> None:
         self._initial: tuple[float, Multipliers] = (float(lighting.gain), _cast(lighting.cast))
         self._segments: list[_Segment] = []
+        self._starts: list[float] = []
         target_cast = self._initial[1]
         for change in sorted(lighting.changes, key=lambda c: c.at_s):
             start = self._state(change.at_s)
             if change.cast is not None:
                 target_cast = _cast(change.cast)
             self._segments.append(_Segment(change.at_s, change.ramp_s, start, (float(change.gain), target_cast)))
-        self._starts = [s.at_s for s in self._segments]
+            self._starts.append(change.at_s)
 
     def _state(self, t: float) -> tuple[float, Multipliers]:
-        i = bisect.bisect_right(self._starts, t) - 1 if self._segments else -1
+        i = bisect.bisect_right(self._starts, t) - 1
         return self._initial if i < 0 else self._segments[i].value(t)
 
     def multipliers(self, t: float) -> Multipliers:
@@ -70,15 +71,18 @@ def _cast(values: list[float] | tuple[float, ...]) -> Multipliers:
     return float(values[0]), float(values[1]), float(values[2])
 
 
-def lighting_lut(multipliers: Multipliers) -> np.ndarray:
-    """A (256, 1, 3) uint8 table for ``cv2.LUT``: channel value x multiplier, rounded, saturated."""
-    levels = np.arange(256, dtype=np.float64)[:, None] * np.asarray(multipliers, dtype=np.float64)[None, :]
-    return np.clip(np.rint(levels), 0, 255).astype(np.uint8).reshape(256, 1, 3)
-
-
 def apply_lighting(image: np.ndarray, multipliers: Multipliers, dst: np.ndarray | None = None) -> np.ndarray:
-    """Scale each RGB channel of a uint8 image (saturating); ``dst`` may be ``image``."""
-    return cv2.LUT(image, lighting_lut(multipliers), dst=dst)
+    """Scale each RGB channel of a uint8 image, rounded and saturated.
+
+    ``cv2.transform`` with a diagonal matrix: about 0.16 ms for 640x480 on two cores, against
+    0.4 ms for a per-channel ``cv2.LUT`` and 1.7 ms for ``cv2.multiply`` by a scalar tuple.
+    """
+    return cv2.transform(image, np.diag(np.asarray(multipliers, dtype=np.float64)), dst=dst)
+
+
+def lit_colour(rgb: tuple[int, int, int], multipliers: Multipliers) -> tuple[int, int, int]:
+    """One colour under the given light (same rounding and saturation as :func:`apply_lighting`)."""
+    return tuple(int(np.clip(np.rint(c * m), 0, 255)) for c, m in zip(rgb, multipliers))  # type: ignore[return-value]
 
 
 def _mix64(z: int) -> int:

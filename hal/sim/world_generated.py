@@ -1,0 +1,157 @@
+"""A rounded-rectangle tape loop with the map's patches on its straights, driven CCW.
+
+Patches sit only on straights so that a timed crossing behaves like the lab's; the loop is
+described analytically so path, tape mask and patch placement agree exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from hal.sim.world import Patch, World
+from missions.errors import MissionError
+from missions.schema import GeneratedWorld, SimSpec
+
+PATH_STEP_M = 0.01
+CURVE_CLEARANCE_M = 0.05  # extra distance between a patch edge and a curve
+MIN_GAP_M = 0.3  # floor between two patches the robot must see
+
+
+class RoundedLoop:
+    """The centreline as eight pieces (4 straights, 4 quarter arcs), arc length from the
+    start of the bottom straight, counter-clockwise."""
+
+    def __init__(self, width: float, height: float, radius: float) -> None:
+        self.a, self.b, self.r = width / 2 - radius, height / 2 - radius, radius
+        straight_x, straight_y, arc = 2 * self.a, 2 * self.b, math.pi * radius / 2
+        self.lengths = np.array([straight_x, arc, straight_y, arc, straight_x, arc, straight_y, arc])
+        self.starts = np.concatenate([[0.0], np.cumsum(self.lengths)[:-1]])
+        self.total = float(self.lengths.sum())
+
+    def straights(self) -> list[tuple[float, float]]:
+        """(begin, end) arc length of each straight, in driving order."""
+        return [(float(self.starts[i]), float(self.starts[i] + self.lengths[i])) for i in (0, 2, 4, 6)]
+
+    def at(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Points (..., 2) and headings (...) at arc lengths `s` (wrapped onto the loop)."""
+        s = np.mod(np.asarray(s, dtype=float), self.total)
+        piece = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, 7)
+        u = s - self.starts[piece]
+        a, b, r = self.a, self.b, self.r
+        # straight pieces: start point and heading; arcs: centre and start angle
+        sx = np.array([-a, a + r, a, -a - r])
+        sy = np.array([-b - r, -b, b + r, b])
+        cx = np.array([a, a, -a, -a])
+        cy = np.array([-b, b, b, -b])
+        q = piece // 2
+        heading0 = q * (math.pi / 2)
+        is_arc = piece % 2 == 1
+        angle = heading0 - math.pi / 2 + np.where(is_arc, u / r, 0.0)
+        line_xy = np.stack([sx[q] + u * np.cos(heading0), sy[q] + u * np.sin(heading0)], axis=-1)
+        arc_xy = np.stack([cx[q] + r * np.cos(angle), cy[q] + r * np.sin(angle)], axis=-1)
+        xy = np.where(is_arc[..., None], arc_xy, line_xy)
+        heading = np.where(is_arc, angle + math.pi / 2, heading0)
+        return xy, np.mod(heading + math.pi, 2 * math.pi) - math.pi
+
+    def distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Unsigned distance from points to the centreline (rounded-box SDF)."""
+        qx, qy = np.abs(x) - self.a, np.abs(y) - self.b
+        outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+        return np.abs(outside + np.minimum(np.maximum(qx, qy), 0.0) - self.r)
+
+
+def place_on_straights(loop: RoundedLoop, count: int, length: float) -> np.ndarray:
+    """Patch-centre arc lengths spread evenly over the straights' usable parts."""
+    keep = length / 2 + CURVE_CLEARANCE_M
+    spans = [(lo + keep, hi - keep) for lo, hi in loop.straights() if hi - lo > 2 * keep]
+    widths = np.array([hi - lo for lo, hi in spans])
+    if not len(spans):
+        return np.array([])
+    u = (np.arange(count) + 0.5) * widths.sum() / count
+    edges = np.concatenate([[0.0], np.cumsum(widths)])
+    k = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, len(spans) - 1)
+    return np.array([spans[i][0] for i in k]) + (u - edges[k])
+
+
+def blur_edges(image: np.ndarray, edge_blur_m: float, metres_per_px: float) -> np.ndarray:
+    """Mix colours across edges as a real camera's optics and tape edges would."""
+    sigma = edge_blur_m / metres_per_px
+    out = image.astype(np.float32)
+    if sigma > 0:
+        out = cv2.GaussianBlur(out, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def patch_rect_mask(px: np.ndarray, py: np.ndarray, centre: np.ndarray, heading: float, along: float, across: float) -> np.ndarray:
+    """Pixels (world coords px, py) inside a rectangle oriented along `heading`."""
+    dx, dy = px - centre[0], py - centre[1]
+    c, s = math.cos(heading), math.sin(heading)
+    return (np.abs(dx * c + dy * s) <= along / 2) & (np.abs(-dx * s + dy * c) <= across / 2)
+
+
+def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: str = "") -> World:
+    """Paint the loop and patches; path[0] is the start pose, so arc length grows from it."""
+    g = sim.world
+    assert isinstance(g, GeneratedWorld)
+    if 2 * g.corner_radius_m > min(g.width_m, g.height_m) + 1e-9:
+        raise MissionError(
+            f"expected corner_radius_m <= {min(g.width_m, g.height_m) / 2:g} (half the loop's smaller side), "
+            f"found {g.corner_radius_m:g}",
+            where=where,
+            field="sim.world.corner_radius_m",
+        )
+    loop = RoundedLoop(g.width_m, g.height_m, g.corner_radius_m)
+    n = len(offices)
+    centres = place_on_straights(loop, n, g.patch_length_m)
+    if len(centres) == 0:
+        gaps = np.array([0.0])
+    else:
+        ahead = np.mod(np.roll(centres, -1) - centres, loop.total)
+        gaps = np.where(ahead > 0, ahead, loop.total) - g.patch_length_m
+    if gaps.min() < MIN_GAP_M:
+        raise MissionError(
+            f"{n} patches of {g.patch_length_m:g} m do not fit on the straights of a {g.width_m:g} x {g.height_m:g} m "
+            f"loop (corner radius {g.corner_radius_m:g} m): expected gaps of at least {MIN_GAP_M} m between patches, "
+            f"found {max(gaps.min(), 0.0):.2f} m; enlarge the loop or shorten the patches",
+            where=where,
+            field="sim.world",
+        )
+
+    s0 = centres[start_before] - g.patch_length_m / 2 - sim.start_offset_m
+    steps = max(int(round(loop.total / PATH_STEP_M)), 8)
+    path, _ = loop.at(s0 + np.arange(steps) * (loop.total / steps))
+    start_xy, start_heading = loop.at(s0)
+    centre_xy, centre_heading = loop.at(centres)
+
+    res = g.resolution_m
+    w_px = int(math.ceil((g.width_m + 2 * g.margin_m) / res))
+    h_px = int(math.ceil((g.height_m + 2 * g.margin_m) / res))
+    px = (np.arange(w_px) - (w_px - 1) / 2.0) * res
+    py = ((h_px - 1) / 2.0 - np.arange(h_px)) * res
+    gx, gy = np.meshgrid(px, py)
+
+    palette = {k: np.array(v, dtype=np.float32) for k, v in sim.palette.items()}
+    floor = np.empty((h_px, w_px, 3), np.float32)
+    floor[:] = palette["floor"]
+    floor[loop.distance(gx, gy) <= g.line_width_m / 2] = palette["line"]
+    label = np.full((h_px, w_px), -1, np.int16)
+    for i, colour in enumerate(offices):
+        mask = patch_rect_mask(gx, gy, centre_xy[i], float(centre_heading[i]), g.patch_length_m, g.patch_width_m)
+        floor[mask] = palette[colour]
+        label[mask] = i
+
+    patches = [
+        Patch(i, colour, float(np.mod(centres[i] - s0, loop.total)), (float(centre_xy[i, 0]), float(centre_xy[i, 1])))
+        for i, colour in enumerate(offices)
+    ]
+    return World(
+        floor=blur_edges(floor, sim.edge_blur_m, res),
+        metres_per_px=res,
+        path=path,
+        patches=patches,
+        start_pose=(float(start_xy[0]), float(start_xy[1]), float(start_heading)),
+        office_label=label,
+    )

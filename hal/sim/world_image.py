@@ -1,0 +1,333 @@
+"""A world read from a top-down floor image (a photo or drawing of a real lab floor).
+
+The image is segmented into floor, tape and patches, the tape centreline is traced from the
+start pose, the patches are matched to the map, and the floor is repainted in the palette
+colours so the simulated camera sees exactly what the colour model was tuned for.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from hal.sim.world import Patch, World
+from hal.sim.world_generated import blur_edges
+from missions.errors import MissionError
+from missions.schema import ImageWorld, SimSpec
+
+MIN_PATCH_M2 = 0.02  # saturated blobs smaller than this are specks, not patches
+MIN_TAPE_M2 = 0.002  # dark bits smaller than this are dirt, not tape
+STEP_M = 0.01
+START_SEARCH_M = 0.10  # how far across the start heading we look for the tape
+MAX_HIDDEN_M = 1.0  # longest stretch of tape we bridge (under a patch)
+CLOSE_M = 0.03
+HEADING_POINTS = 6
+ENTRY_CHORD_M = 0.10  # chord length for the heading and curvature carried under a patch
+ENTRY_SKIP = 3  # centres just before a patch edge that are not trusted
+
+
+@dataclass
+class Segmentation:
+    tape: np.ndarray  # (H, W) bool
+    blobs: np.ndarray  # (H, W) int32 component label, 0 = none
+    blob_ids: list[int]  # labels of blobs big enough to be patches
+    centroids: np.ndarray  # (n_labels, 2) pixel (u, v)
+
+
+def read_rgb(path: pathlib.Path, where: str) -> np.ndarray:
+    """The floor image as RGB; a missing or unreadable file is the user's mistake."""
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
+    if image is None:
+        found = "a file that is not a readable image" if path.exists() else "no such file"
+        raise MissionError(f"expected a floor image at {path}, found {found}", where=where, field="sim.world.image")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def scale(shape: tuple[int, ...], size_m: list[float], where: str) -> float:
+    """Metres per pixel; size_m must describe square pixels, else the world is distorted."""
+    h, w = shape[:2]
+    mx, my = size_m[0] / w, size_m[1] / h
+    if abs(mx / my - 1.0) > 0.02:
+        raise MissionError(
+            f"expected [width, height] in the image's aspect ratio {w}x{h} px ({w / h:.3f}), found "
+            f"{size_m[0]:g} x {size_m[1]:g} m ({size_m[0] / size_m[1]:.3f}): pixels would be "
+            f"{mx * 1000:.2f} x {my * 1000:.2f} mm",
+            where=where,
+            field="sim.world.size_m",
+        )
+    return (mx + my) / 2.0
+
+
+def segment(rgb: np.ndarray, mpp: float) -> Segmentation:
+    """Tape = dark and unsaturated, patches = big saturated blobs, floor = the rest."""
+    f = rgb.astype(np.float32)
+    value, low = f.max(axis=2), f.min(axis=2)
+    chroma = value - low
+    coloured = ((chroma / np.maximum(value, 1.0) > 0.35) & (chroma > 50)).astype(np.uint8)
+    coloured = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    neutral = (coloured == 0) & (chroma < 50)
+    grey = value[neutral].astype(np.uint8).reshape(1, -1)
+    limit = 0.0
+    if grey.size:  # between tape and floor, and well below the typical (floor) brightness
+        otsu = cv2.threshold(grey, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[0]
+        limit = min(float(otsu), 0.6 * float(np.median(grey)))
+    dark = neutral & (value < limit)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(dark.astype(np.uint8), connectivity=8)
+    big = np.zeros(n, bool)
+    big[1:] = stats[1:, cv2.CC_STAT_AREA] * mpp**2 >= MIN_TAPE_M2
+    n, blobs, stats, centroids = cv2.connectedComponentsWithStats(coloured, connectivity=8)
+    ids = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] * mpp**2 >= MIN_PATCH_M2]
+    return Segmentation(big[lab], blobs, ids, centroids)
+
+
+class TapeTracer:
+    """Marches along the tape in ~1 cm steps, re-centring across it at every step."""
+
+    def __init__(self, tape: np.ndarray, mpp: float) -> None:
+        self.soft = cv2.GaussianBlur(tape.astype(np.float32), (0, 0), 0.7)
+        self.mpp = mpp
+        h, w = tape.shape
+        self.cx, self.cy = (w - 1) / 2.0, (h - 1) / 2.0
+        self.width = 0.05
+
+    def sample(self, xy: np.ndarray) -> np.ndarray:
+        """Bilinear tape-ness at world points (N, 2); 0 outside the image."""
+        h, w = self.soft.shape
+        u, v = self.cx + xy[:, 0] / self.mpp, self.cy - xy[:, 1] / self.mpp
+        inside = (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+        u, v = np.clip(u, 0, w - 1.001), np.clip(v, 0, h - 1.001)
+        i, j = u.astype(int), v.astype(int)
+        fu, fv = u - i, v - j
+        s = self.soft
+        val = (s[j, i] * (1 - fu) + s[j, i + 1] * fu) * (1 - fv) + (s[j + 1, i] * (1 - fu) + s[j + 1, i + 1] * fu) * fv
+        return np.where(inside, val, 0.0)
+
+    def centre(
+        self, q: np.ndarray, normal: np.ndarray, half: float, any_width: bool = False
+    ) -> tuple[float, float] | None:
+        """(offset along `normal`, width) of the tape run nearest to q, or None if no tape.
+
+        Runs much narrower or wider than the tape (slivers at patch edges, dirt) do not count.
+        """
+        d = self.mpp / 2
+        off = np.arange(-half, half + d / 2, d)
+        val = self.sample(q[None, :] + off[:, None] * normal[None, :])
+        on = np.concatenate([[False], val > 0.5, [False]])
+        edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+        if not len(edges):
+            return None
+        runs = []
+        for a, b in zip(edges[::2], edges[1::2] - 1):
+            lo = off[a] - d * _frac(val, a - 1, a)
+            hi = off[b] + d * _frac(val, b + 1, b)
+            if any_width or 0.5 * self.width <= hi - lo <= 2.0 * self.width:
+                runs.append(((lo + hi) / 2, hi - lo))
+        return min(runs, key=lambda r: abs(r[0])) if runs else None
+
+    def trace(self, start: np.ndarray, heading: float, max_len: float, where: str) -> np.ndarray:
+        """The closed centreline from the start, in driving order; path[0] is on the tape at the start."""
+        normal = np.array([-math.sin(heading), math.cos(heading)])
+        hit = self.centre(start, normal, START_SEARCH_M, any_width=True)
+        if hit is None:
+            raise MissionError(
+                f"expected the start ({start[0]:.3f}, {start[1]:.3f}) m on the tape, found no tape within "
+                f"{START_SEARCH_M * 100:.0f} cm across heading {math.degrees(heading):.0f} deg",
+                where=where,
+                field="sim.world.start",
+            )
+        self.width = max(hit[1], 2 * self.mpp)
+        p0 = start + hit[0] * normal
+        pts = [p0]
+        bridges: list[tuple[int, int]] = []  # (last point seen, first point seen again)
+        theta, kappa, hidden, travelled = heading, 0.0, 0.0, 0.0
+        narrow, wide = max(2 * self.width, 0.03), max(3 * self.width, 0.08)
+        while travelled < max_len:
+            if hidden:
+                theta += kappa * STEP_M
+            ahead = np.array([math.cos(theta), math.sin(theta)])
+            normal = np.array([-ahead[1], ahead[0]])
+            q = pts[-1] + STEP_M * ahead
+            hit = self.centre(q, normal, wide if hidden else narrow)
+            if hit is not None:
+                if hidden:
+                    bridges.append((len(pts) - 1 - int(round(hidden / STEP_M)), len(pts)))
+                q, hidden = q + hit[0] * normal, 0.0
+            else:
+                if not hidden:
+                    theta, kappa = _entry_heading(pts, theta)
+                hidden += STEP_M
+                if hidden > MAX_HIDDEN_M:
+                    raise MissionError(
+                        f"lost the tape at ({q[0]:.2f}, {q[1]:.2f}) m, {travelled:.2f} m from the start: expected "
+                        "a closed tape loop through the start",
+                        where=where,
+                        field="sim.world.start",
+                    )
+            travelled += float(np.linalg.norm(q - pts[-1]))
+            pts.append(q)
+            if not hidden:
+                k = min(len(pts) - 1, HEADING_POINTS)
+                chord = pts[-1] - pts[-1 - k]
+                theta = math.atan2(chord[1], chord[0])
+            back = p0 - q
+            if travelled >= 1.0 and np.linalg.norm(back) < CLOSE_M and float(back @ ahead) < 0.75 * STEP_M:
+                path = np.array(pts[:-1] if np.linalg.norm(back) < 0.3 * STEP_M else pts)
+                for i0, i1 in bridges:
+                    _bridge(path, i0, i1)
+                return _smooth(path)
+        raise MissionError(
+            f"expected the tape traced from the start to close into a loop, found no return to the start within "
+            f"{max_len:.0f} m",
+            where=where,
+            field="sim.world.start",
+        )
+
+
+def _entry_heading(pts: list[np.ndarray], theta: float) -> tuple[float, float]:
+    """Heading and curvature to carry under a patch, from the tape seen before it.
+
+    Skips the last few centres (the patch edge biases them) and uses 10 cm chords, so
+    pixel jitter does not swing the extrapolation.
+    """
+    n = int(round(ENTRY_CHORD_M / STEP_M))
+    if len(pts) < 2 * n + ENTRY_SKIP + 1:
+        return theta, 0.0
+    p = pts[: len(pts) - ENTRY_SKIP]
+    c0, c1 = p[-1 - n] - p[-1 - 2 * n], p[-1] - p[-1 - n]
+    t0, t1 = math.atan2(c0[1], c0[0]), math.atan2(c1[1], c1[0])
+    kappa = _wrap(t1 - t0) / ENTRY_CHORD_M
+    return t1 + kappa * (ENTRY_CHORD_M / 2 + ENTRY_SKIP * STEP_M), kappa
+
+
+def _bridge(path: np.ndarray, i0: int, i1: int) -> None:
+    """Replace the dead-reckoned points under a patch by a cubic Hermite curve joining the
+    tape on both sides with its tangents there (in place)."""
+    n = int(round(ENTRY_CHORD_M / STEP_M))
+    if i0 - n < 0 or i1 + n >= len(path) or i1 - i0 < 2:
+        return
+    a, b = path[i0], path[i1]
+    chord = float(np.linalg.norm(b - a))
+    ta = path[i0] - path[i0 - n]
+    tb = path[i1 + n] - path[i1]
+    ta, tb = ta / np.linalg.norm(ta) * chord, tb / np.linalg.norm(tb) * chord
+    t = np.linspace(0.0, 1.0, i1 - i0 + 1)[1:-1, None]
+    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+    path[i0 + 1 : i1] = h00 * a + h10 * ta + h01 * b + h11 * tb
+
+
+def _frac(val: np.ndarray, outside: int, inside: int) -> float:
+    """How far past the last sample inside a run the 0.5 crossing lies (0..1 of a step)."""
+    if outside < 0 or outside >= len(val):
+        return 0.5
+    a, b = float(val[inside]), float(val[outside])
+    return float(np.clip((a - 0.5) / max(a - b, 1e-6), 0.0, 1.0))
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _smooth(path: np.ndarray, window: int = 5) -> np.ndarray:
+    """Circular moving average: removes pixel jitter, keeps curves (window 5 cm)."""
+    pad = window // 2
+    ext = np.vstack([path[-pad:], path, path[:pad]])
+    kernel = np.ones(window) / window
+    return np.stack([np.convolve(ext[:, i], kernel, "valid") for i in range(2)], axis=1)
+
+
+def hue_deg(rgb: np.ndarray) -> np.ndarray:
+    """HSV hue in degrees of RGB rows (..., 3), 0-255."""
+    px = np.asarray(rgb, np.float32).reshape(1, -1, 3) / 255.0
+    return cv2.cvtColor(px, cv2.COLOR_RGB2HSV)[0, :, 0]
+
+
+def blob_hue(rgb: np.ndarray, mask: np.ndarray) -> float:
+    """Circular mean hue of a blob's pixels."""
+    h = np.radians(hue_deg(rgb[mask]))
+    return float(np.degrees(math.atan2(np.sin(h).mean(), np.cos(h).mean())) % 360.0)
+
+
+def nearest_colour(hue: float, palette: dict[str, list[float]], names: list[str]) -> str:
+    hues = hue_deg(np.array([palette[n] for n in names]))
+    dist = np.abs((hues - hue + 180.0) % 360.0 - 180.0)
+    return names[int(np.argmin(dist))]
+
+
+def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: pathlib.Path, where: str = "") -> World:
+    """Segment, trace, match patches to the map and repaint the floor in palette colours."""
+    spec = sim.world
+    assert isinstance(spec, ImageWorld)
+    path_img = (base_dir / spec.image).resolve()
+    rgb = read_rgb(path_img, where)
+    mpp = scale(rgb.shape, spec.size_m, where)
+    h, w = rgb.shape[:2]
+    seg = segment(rgb, mpp)
+
+    start = np.array([spec.start.x_m, spec.start.y_m])
+    half_w, half_h = w * mpp / 2, h * mpp / 2
+    if abs(start[0]) > half_w or abs(start[1]) > half_h:
+        raise MissionError(
+            f"expected a start inside the {2 * half_w:g} x {2 * half_h:g} m image (origin at its centre), "
+            f"found ({start[0]:g}, {start[1]:g})",
+            where=where,
+            field="sim.world.start",
+        )
+    heading = math.radians(spec.start.heading_deg)
+    path = TapeTracer(seg.tape, mpp).trace(start, heading, 3 * 2 * (w + h) * mpp, where)
+    world_s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+
+    cx, cy = (w - 1) / 2.0, (h - 1) / 2.0
+    pu = np.clip(np.rint(cx + path[:, 0] / mpp).astype(int), 0, w - 1)
+    pv = np.clip(np.rint(cy - path[:, 1] / mpp).astype(int), 0, h - 1)
+    crossed = set(np.unique(seg.blobs[pv, pu]).tolist())
+    along = []
+    for b in seg.blob_ids:
+        if b not in crossed:
+            continue
+        u, v = seg.centroids[b]
+        xy = np.array([(u - cx) * mpp, (cy - v) * mpp])
+        i = int(np.argmin(np.linalg.norm(path - xy, axis=1)))
+        along.append((float(world_s[i]), b, xy))
+    along.sort(key=lambda a: a[0])
+    n = len(offices)
+    if len(along) != n:
+        raise MissionError(
+            f"found {len(along)} patches along the line, the map has {n} offices ({path_img})",
+            where=where,
+            field="sim.world.image",
+        )
+
+    names = list(dict.fromkeys(offices))
+    floor = np.empty((h, w, 3), np.float32)
+    floor[:] = sim.palette["floor"]
+    floor[seg.tape] = sim.palette["line"]
+    label = np.full((h, w), -1, np.int16)
+    patches: list[Patch] = []
+    for k, (s, b, xy) in enumerate(along):
+        office = (start_before + k) % n
+        mask = seg.blobs == b
+        hue = blob_hue(rgb, mask)
+        seen = nearest_colour(hue, sim.palette, names)
+        if seen != offices[office]:
+            raise MissionError(
+                f"patch {k + 1} along the line from the start (office {office}) at ({xy[0]:.2f}, {xy[1]:.2f}) m "
+                f"looks '{seen}' (hue {hue:.0f} deg), expected the map's '{offices[office]}'",
+                where=where,
+                field="sim.world.image",
+            )
+        floor[mask] = sim.palette[offices[office]]
+        label[mask] = office
+        patches.append(Patch(office, offices[office], s, (float(xy[0]), float(xy[1]))))
+    patches.sort(key=lambda p: p.office)
+    return World(
+        floor=blur_edges(floor, sim.edge_blur_m, mpp),
+        metres_per_px=mpp,
+        path=path,
+        patches=patches,
+        start_pose=(float(path[0, 0]), float(path[0, 1]), heading),
+        office_label=label,
+    )

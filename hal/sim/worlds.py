@@ -1,0 +1,46 @@
+"""Build the simulated :class:`~hal.sim.world.World` a mission asks for.
+
+One entry point so the CLI and the sim backend need not know which kind of world the
+mission file describes; palette checks live here because both kinds paint with it.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+from hal.sim.world import World
+from hal.sim.world_generated import generated_world
+from hal.sim.world_image import image_world
+from missions.errors import MissionError
+from missions.schema import GeneratedWorld, SimSpec
+
+
+def check_palette(offices: list[str], palette: dict[str, list[float]], where: str = "") -> None:
+    """Every colour we paint needs an RGB, else the floor image cannot be drawn."""
+    needed = ["floor", "line", *dict.fromkeys(offices)]
+    missing = [name for name in needed if name not in palette]
+    if missing:
+        raise MissionError(
+            f"expected an RGB for {', '.join(repr(m) for m in missing)}; the palette has "
+            f"{', '.join(sorted(palette)) or 'nothing'} (it needs floor, line and every map colour)",
+            where=where,
+            field="sim.palette",
+        )
+
+
+def build_world(
+    offices: list[str], start_before: int, sim: SimSpec, base_dir: pathlib.Path, mission_file: str = ""
+) -> World:
+    """The world for `offices` (colour names in driving order), starting before office `start_before`."""
+    if not offices:
+        raise MissionError("expected at least one office, found none", where=mission_file, field="map.offices")
+    if not 0 <= start_before < len(offices):
+        raise MissionError(
+            f"expected an office index 0..{len(offices) - 1}, found {start_before}",
+            where=mission_file,
+            field="map.start_before",
+        )
+    check_palette(offices, sim.palette, mission_file)
+    if isinstance(sim.world, GeneratedWorld):
+        return generated_world(offices, start_before, sim, where=mission_file)
+    return image_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)

@@ -1,0 +1,111 @@
+"""Behaviour-level tests: real behaviours ticked on small simulated worlds (the sim_rig fixture)."""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+import pytest
+
+from behaviours.conditions import OnPatch
+from behaviours.motion import CrossPatch, DriveFor, FollowLine, wrap_angle
+from behaviours.state import DeliveryRecord
+from missions.compiler import compile_mission, delivery_branch
+
+Status = py_trees.common.Status
+LAB = "missions/lab.yaml"
+SEED = "missions/seed.yaml"
+# A small loop with two offices far apart: mostly tape and curves.
+SMALL = {"map": {"offices": ["blue", "orange"]}, "targets": [1],
+         "sim": {"world": {"width_m": 2.4, "height_m": 1.6, "corner_radius_m": 0.5}}}
+
+
+def follow_tree(rig):  # the line-following part of the mission tree: cross patches, follow the tape
+    spec = rig.mission.spec
+    return py_trees.composites.Selector("Drive", memory=False, children=[
+        py_trees.composites.Sequence("Cross", memory=True, children=[OnPatch("On patch?"),
+                                                                       CrossPatch("Cross", spec.crossing)]),
+        FollowLine("Follow line", spec.line_following),
+    ])
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_line_following_holds_the_line_through_curves(sim_rig, seed: int) -> None:
+    rig = sim_rig(LAB, seed=seed, overrides=SMALL)
+    worst = []
+
+    def track(r) -> bool:
+        p = r.hal.true_pose
+        if r.world.office_at(p.x, p.y) is None:
+            worst.append(r.world.distance_to_line(p.x, p.y))
+        return False
+
+    rig.run(follow_tree(rig), seconds=60.0, until=track)
+    travelled = rig.hal.ground_truth().distance_travelled_m
+    assert travelled > rig.world.loop_length_m  # a full lap: four curves
+    assert max(worst) < 0.03, f"left the tape by {max(worst):.3f} m"
+    assert rig.state.failure is None
+
+
+def test_seed_p_controller_follows_a_curve_at_its_speed(sim_rig) -> None:
+    rig = sim_rig(SEED, seed=1, overrides=SMALL)
+    worst = []
+    rig.run(follow_tree(rig), seconds=120.0,
+            until=lambda r: worst.append(r.world.distance_to_line(r.hal.true_pose.x, r.hal.true_pose.y)) or False)
+    assert rig.hal.ground_truth().distance_travelled_m > 3.0
+    assert max(worst[:]) < 0.05
+
+
+def test_a_patch_triggers_exactly_one_double_checked_update(sim_rig) -> None:
+    rig = sim_rig(LAB, seed=3)
+    tree = compile_mission(rig.mission).root
+    rig.setup(tree)
+    # drive until the camera has left office 0 and the next one is not yet reached
+    rig.run(tree, seconds=30.0, stop_on_completion=False,
+            until=lambda r: r.hal.ground_truth().distance_travelled_m > 0.3 + 0.4 + 0.25)
+    kinds = [kind for _, kind, _ in rig.state.events]
+    assert kinds.count("double_check") == 1
+    assert len(rig.state.updates) == 1
+    update = rig.state.updates[0]
+    assert update.reading == "green" and update.true_office == 0
+
+
+@pytest.mark.parametrize("mission", [LAB, SEED])
+def test_delivery_turn_returns_to_the_original_heading(sim_rig, mission: str) -> None:
+    rig = sim_rig(mission, seed=4)
+    branch = delivery_branch(rig.mission)
+    rig.setup(branch)
+    start = rig.hal.true_pose.theta
+    rig.state.pending = DeliveryRecord(office=4, confidence=0.95, time=0.0, true_office=4)
+    headings = []
+    status = rig.run(branch, seconds=60.0, until=lambda r: headings.append(r.hal.true_pose.theta) or False)
+    assert status == Status.SUCCESS
+    turned = max(abs(wrap_angle(h - start)) for h in headings)
+    assert math.degrees(turned) == pytest.approx(90.0, abs=6.0)
+    assert abs(math.degrees(wrap_angle(rig.hal.true_pose.theta - start))) < 4.0
+    assert rig.state.delivered_offices == [4] and rig.state.pending is None
+    assert rig.hal.command_log[-1][1:] in ((0.0, 0.0), (rig.mission.spec.delivery.depart_speed, 0.0))
+
+
+def test_timed_manoeuvres_run_across_ticks_on_the_hal_clock(sim_rig) -> None:
+    rig = sim_rig(LAB, seed=1)
+    drive = DriveFor("Drive", 0.1, 1.0)
+    ticks_before = rig.ticks
+    assert rig.run(drive, seconds=5.0) == Status.SUCCESS
+    assert rig.ticks - ticks_before == pytest.approx(1.0 * rig.mission.spec.runner.tick_hz, abs=1)
+    assert rig.hal.now() == pytest.approx(1.0, abs=0.11)
+
+
+def test_stale_camera_guard_stops_the_robot_and_resumes(sim_rig) -> None:
+    rig = sim_rig(LAB, seed=5, overrides={"sim": {"faults": {"camera_dropouts": [{"at_s": 3.0, "duration_s": 2.0}]}}})
+    tree = compile_mission(rig.mission).root
+    rig.setup(tree)
+    rig.run(tree, seconds=8.0, stop_on_completion=False)
+    stale = rig.mission.spec.safety.stale_frame_s
+    period = rig.period
+    during = [(t, v, w) for t, v, w in rig.hal.command_log if 3.0 + stale + period < t < 5.0]
+    assert during and all(v == 0.0 and w == 0.0 for _, v, w in during)
+    after = [(t, v) for t, v, _ in rig.hal.command_log if t > 5.0 + 2 * period]
+    assert any(v > 0.05 for _, v in after)
+    kinds = [kind for _, kind, _ in rig.state.events]
+    assert "guard_triggered" in kinds and "guard_cleared" in kinds
