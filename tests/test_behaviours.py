@@ -40,7 +40,7 @@ def test_line_following_holds_the_line_through_curves(sim_rig, seed: int) -> Non
             worst.append(r.world.distance_to_line(p.x, p.y))
         return False
 
-    rig.run(follow_tree(rig), seconds=60.0, until=track)
+    rig.run(follow_tree(rig), seconds=60.0, until=track, stop_on_completion=False)
     travelled = rig.hal.ground_truth().distance_travelled_m
     assert travelled > rig.world.loop_length_m  # a full lap: four curves
     assert max(worst) < 0.03, f"left the tape by {max(worst):.3f} m"
@@ -50,7 +50,7 @@ def test_line_following_holds_the_line_through_curves(sim_rig, seed: int) -> Non
 def test_seed_p_controller_follows_a_curve_at_its_speed(sim_rig) -> None:
     rig = sim_rig(SEED, seed=1, overrides=SMALL)
     worst = []
-    rig.run(follow_tree(rig), seconds=120.0,
+    rig.run(follow_tree(rig), seconds=120.0, stop_on_completion=False,
             until=lambda r: worst.append(r.world.distance_to_line(r.hal.true_pose.x, r.hal.true_pose.y)) or False)
     assert rig.hal.ground_truth().distance_travelled_m > 3.0
     assert max(worst[:]) < 0.05

@@ -234,6 +234,17 @@ def test_camera_dropout_freezes_the_stamp_then_resumes() -> None:
     assert all(now - stamp < 1 / 30 + 1e-9 for now, stamp in stamps if not 1.0 <= now < 1.55)
 
 
+def test_clock_does_not_drift_and_frames_are_never_from_the_future() -> None:
+    sim = started(make_spec(camera=SimCamera(width=64, height=48)))
+    for _ in range(100):
+        sim.advance(0.05)
+        assert sim.latest_frame().stamp <= sim.now()  # type: ignore[union-attr]
+    assert sim.now() == 5.0 and sim.latest_frame().stamp == 5.0  # type: ignore[union-attr]
+    for _ in range(3000):
+        sim.advance(1 / 30)
+    assert sim.now() == 105.0 and sim.latest_frame().seq == 3150  # type: ignore[union-attr]
+
+
 def test_frame_stamps_follow_the_camera_rate() -> None:
     sim = started(make_spec(camera=SimCamera(fps=10.0, width=64, height=48)))
     sim.advance(0.25)

@@ -100,7 +100,7 @@ class SimBackend(Backend):
         self.camera = PinholeCamera.from_spec(spec.camera)
         self.lighting = LightingSchedule(spec.lighting)
         self._renderer = FloorRenderer(world, self.camera, _floor_rgb(world, spec))
-        self._frame_period = 1.0 / spec.camera.fps
+        self._fps = float(spec.camera.fps)
         self._dropouts = [(d.at_s, d.at_s + d.duration_s) for d in spec.faults.camera_dropouts]
         self._noise: NoiseBank | None = None
         self._noise_seed: int | None = None
@@ -122,6 +122,7 @@ class SimBackend(Backend):
             self._noise = NoiseBank(cam.height, cam.width, self.spec.noise_sigma, np.random.default_rng(noise_seq))
             self._noise_seed = self.seed
         self._t = 0.0
+        self._t_carry = 0.0  # Kahan compensation of the clock
         self._next_capture = 0
         self._captured = 0
         self._capture: _Capture | None = None
@@ -160,9 +161,10 @@ class SimBackend(Backend):
             raise BackendError("SimBackend.advance() called before start() or after close(); call start() first")
         if not dt >= 0.0:
             raise BackendError(f"SimBackend.advance() needs dt >= 0 seconds, got {dt!r}")
-        t_end = self._t + dt
-        while self._next_capture * self._frame_period <= t_end + _EPS:
-            t_cap = self._next_capture * self._frame_period
+        t_end = self._add_time(dt)
+        while (t_cap := self._next_capture / self._fps) <= t_end + _EPS:
+            if t_cap > t_end:  # the tick ends on a frame instant up to rounding: snap to it
+                t_end, self._t_carry = t_cap, 0.0
             self._drive.step(t_cap - self._t)
             self._t = max(self._t, t_cap)
             self._take_captures_until(t_cap)
@@ -170,6 +172,13 @@ class SimBackend(Backend):
         self._t = t_end
         if self.realtime:
             self._pace()
+
+    def _add_time(self, dt: float) -> float:
+        """``now + dt`` with Kahan compensation, so 100 ticks of 0.05 s end at exactly 5.0 s."""
+        y = dt - self._t_carry
+        t = self._t + y
+        self._t_carry = (t - self._t) - y
+        return t
 
     def _pace(self) -> None:
         """Sleep so wall time keeps up with, never runs ahead of, simulated time."""
@@ -180,8 +189,8 @@ class SimBackend(Backend):
     # ---------------------------------------------------------------- camera
 
     def _take_captures_until(self, t: float) -> None:
-        while self._next_capture * self._frame_period <= t + _EPS:
-            stamp = self._next_capture * self._frame_period
+        while self._next_capture / self._fps <= t + _EPS:
+            stamp = self._next_capture / self._fps
             self._next_capture += 1
             if not any(a <= stamp < b for a, b in self._dropouts):
                 self._captured += 1

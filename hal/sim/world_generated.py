@@ -85,7 +85,9 @@ def blur_edges(image: np.ndarray, edge_blur_m: float, metres_per_px: float) -> n
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
 
-def patch_rect_mask(px: np.ndarray, py: np.ndarray, centre: np.ndarray, heading: float, along: float, across: float) -> np.ndarray:
+def patch_rect_mask(
+    px: np.ndarray, py: np.ndarray, centre: np.ndarray, heading: float, along: float, across: float
+) -> np.ndarray:
     """Pixels (world coords px, py) inside a rectangle oriented along `heading`."""
     dx, dy = px - centre[0], py - centre[1]
     c, s = math.cos(heading), math.sin(heading)

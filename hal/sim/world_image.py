@@ -187,6 +187,15 @@ class TapeTracer:
         )
 
 
+def _end_heading(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> tuple[float, float]:
+    """Heading at p2 and curvature, from two equal chords p0->p1->p2 (exact on a circle)."""
+    c0, c1 = p1 - p0, p2 - p1
+    t0, t1 = math.atan2(c0[1], c0[0]), math.atan2(c1[1], c1[0])
+    half_turn = _wrap(t1 - t0) / 2
+    length = float(np.linalg.norm(c0) + np.linalg.norm(c1)) / 2
+    return t1 + half_turn, 2 * half_turn / max(length, 1e-9)
+
+
 def _entry_heading(pts: list[np.ndarray], theta: float) -> tuple[float, float]:
     """Heading and curvature to carry under a patch, from the tape seen before it.
 
@@ -196,27 +205,28 @@ def _entry_heading(pts: list[np.ndarray], theta: float) -> tuple[float, float]:
     n = int(round(ENTRY_CHORD_M / STEP_M))
     if len(pts) < 2 * n + ENTRY_SKIP + 1:
         return theta, 0.0
-    p = pts[: len(pts) - ENTRY_SKIP]
-    c0, c1 = p[-1 - n] - p[-1 - 2 * n], p[-1] - p[-1 - n]
-    t0, t1 = math.atan2(c0[1], c0[0]), math.atan2(c1[1], c1[0])
-    kappa = _wrap(t1 - t0) / ENTRY_CHORD_M
-    return t1 + kappa * (ENTRY_CHORD_M / 2 + ENTRY_SKIP * STEP_M), kappa
+    end = len(pts) - 1 - ENTRY_SKIP
+    heading, kappa = _end_heading(pts[end - 2 * n], pts[end - n], pts[end])
+    return heading + kappa * ENTRY_SKIP * STEP_M, kappa
 
 
 def _bridge(path: np.ndarray, i0: int, i1: int) -> None:
-    """Replace the dead-reckoned points under a patch by a cubic Hermite curve joining the
-    tape on both sides with its tangents there (in place)."""
-    n = int(round(ENTRY_CHORD_M / STEP_M))
-    if i0 - n < 0 or i1 + n >= len(path) or i1 - i0 < 2:
+    """Replace the points under a patch (and the untrusted ones at its edges) by a cubic
+    Hermite curve joining the tape on both sides with its tangents there (in place)."""
+    n, m = int(round(ENTRY_CHORD_M / STEP_M)), len(path)
+    i0, i1 = i0 - ENTRY_SKIP, i1 + ENTRY_SKIP
+    if i1 - i0 + 4 * n >= m:
         return
-    a, b = path[i0], path[i1]
+    at = lambda i: path[i % m]  # noqa: E731
+    a, b = at(i0), at(i1)
+    ha, _ = _end_heading(at(i0 - 2 * n), at(i0 - n), a)
+    hb, _ = _end_heading(at(i1 + 2 * n), at(i1 + n), b)  # walking backwards: points against the travel
     chord = float(np.linalg.norm(b - a))
-    ta = path[i0] - path[i0 - n]
-    tb = path[i1 + n] - path[i1]
-    ta, tb = ta / np.linalg.norm(ta) * chord, tb / np.linalg.norm(tb) * chord
+    ta = chord * np.array([math.cos(ha), math.sin(ha)])
+    tb = -chord * np.array([math.cos(hb), math.sin(hb)])
     t = np.linspace(0.0, 1.0, i1 - i0 + 1)[1:-1, None]
     h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-    path[i0 + 1 : i1] = h00 * a + h10 * ta + h01 * b + h11 * tb
+    path[np.arange(i0 + 1, i1) % m] = h00 * a + h10 * ta + h01 * b + h11 * tb
 
 
 def _frac(val: np.ndarray, outside: int, inside: int) -> float:

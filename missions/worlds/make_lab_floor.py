@@ -4,7 +4,7 @@ Deterministic (numpy + cv2 only), so the PNG can be regenerated and reviewed as 
 Origin at the image centre, x right, y up; the loop is driven counter-clockwise.
 
 Start pose (0.3 m before office 0's leading edge, on the tape, heading along it):
-    x_m: START_X  y_m: START_Y  heading_deg: START_H   (loop length LOOP_M m)
+    x_m: 1.895  y_m: 0.270  heading_deg: 104.1   (loop length 13.346 m, size_m [5.0, 5.0])
 """
 
 from __future__ import annotations
@@ -22,7 +22,9 @@ TAPE_W = 0.05
 PATCH_L, PATCH_W = 0.4, 0.5  # along x across the tape
 START_BEFORE_M = 0.3
 COLOURS = {"green": (40, 170, 60), "orange": (240, 130, 30), "yellow": (235, 210, 40), "blue": (40, 90, 200)}
-OFFICES = ["green", "orange", "green", "yellow", "blue", "green", "orange", "yellow", "blue", "blue", "orange", "yellow"]
+OFFICES = [
+    "green", "orange", "green", "yellow", "blue", "green", "orange", "yellow", "blue", "blue", "orange", "yellow"
+]
 # A squircle-ish loop perturbed by low Fourier harmonics: tightest radius ~0.63 m, ~13.3 m long.
 A, B, C2, S2, C4, S5 = 2.096, -0.102, -0.032, -0.114, -0.118, -0.012
 
@@ -72,26 +74,32 @@ def place_patches(kappa: np.ndarray, step: float, n: int) -> np.ndarray:
     return np.array(best) % m
 
 
-def to_px(xy: np.ndarray) -> np.ndarray:
-    c = (SIZE_M / MPP - 1) / 2.0
-    return np.stack([c + xy[..., 0] / MPP, c - xy[..., 1] / MPP], axis=-1)
+SUPER = 4  # draw at 4x and average down: exact widths, soft anti-aliased edges
 
 
-def draw(xy: np.ndarray, centres: np.ndarray, step: float) -> np.ndarray:
-    n_px = int(round(SIZE_M / MPP))
+def to_px(xy: np.ndarray, mpp: float) -> np.ndarray:
+    c = (SIZE_M / mpp - 1) / 2.0
+    return np.stack([c + xy[..., 0] / mpp, c - xy[..., 1] / mpp], axis=-1)
+
+
+def draw(xy: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    mpp = MPP / SUPER
+    n_px = int(round(SIZE_M / mpp))
     img = np.empty((n_px, n_px, 3), np.uint8)
     img[:] = FLOOR
     shift = 4
-    fix = lambda p: np.round(p * (1 << shift)).astype(np.int32)  # noqa: E731
-    cv2.polylines(img, [fix(to_px(xy))], True, TAPE, int(round(TAPE_W / MPP)), cv2.LINE_AA, shift)
+    fix = lambda p: np.round(to_px(p, mpp) * (1 << shift)).astype(np.int32)  # noqa: E731
+    cv2.polylines(img, [fix(xy)], True, TAPE, int(round(TAPE_W / mpp)), cv2.LINE_8, shift)
     m = len(xy)
     for colour, c in zip(OFFICES, centres):
         a, b = xy[(c - 20) % m], xy[(c + 20) % m]
         t = (b - a) / np.linalg.norm(b - a)
         nrm = np.array([-t[1], t[0]])
-        corners = [xy[c] + sa * PATCH_L / 2 * t + sc * PATCH_W / 2 * nrm for sa, sc in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        cv2.fillConvexPoly(img, fix(to_px(np.array(corners))), COLOURS[colour], cv2.LINE_AA, shift)
-    return img
+        signs = ((-1, -1), (1, -1), (1, 1), (-1, 1))
+        corners = [xy[c] + sa * PATCH_L / 2 * t + sc * PATCH_W / 2 * nrm for sa, sc in signs]
+        cv2.fillConvexPoly(img, fix(np.array(corners)), COLOURS[colour], cv2.LINE_8, shift)
+    size = int(round(SIZE_M / MPP))
+    return cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
 
 
 def main() -> None:
@@ -100,7 +108,7 @@ def main() -> None:
     area = 0.5 * np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])
     assert area > 0, "loop must run counter-clockwise"
     centres = place_patches(kappa, step, len(OFFICES))
-    img = draw(xy, centres, step)
+    img = draw(xy, centres)
     out = pathlib.Path(__file__).with_name("lab_floor.png")
     cv2.imwrite(str(out), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
     m = len(xy)
