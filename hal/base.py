@@ -57,7 +57,7 @@ class GroundTruth:
 class Backend(abc.ABC):
     """A robot: camera, differential drive, clock.
 
-    Must override: ``start``, ``close``, ``now``, ``latest_frame``, ``command``, ``advance``.
+    Must override: ``start``, ``close``, ``now``, ``latest_frame``, ``_send``, ``advance``.
     May override: ``odometry`` (None when the robot has no wheel encoders),
     ``ground_truth`` (simulators only), ``limits``.
     """
@@ -82,9 +82,18 @@ class Backend(abc.ABC):
     def latest_frame(self) -> Frame | None:
         """The newest camera frame, or None before the first one arrives. Never blocks."""
 
-    @abc.abstractmethod
+    #: The last command that reached the wheels (after clamping), or None before any.
+    last_command: tuple[float, float] | None = None
+
     def command(self, linear: float, angular: float) -> None:
-        """Set the body velocity. Values outside the platform limits are clamped."""
+        """Set the body velocity. Values outside the platform limits are clamped here, for every backend."""
+        v, w = self.clamp(linear, angular)
+        self._send(v, w)
+        self.last_command = (v, w)
+
+    @abc.abstractmethod
+    def _send(self, linear: float, angular: float) -> None:
+        """Deliver an already clamped command to the wheels."""
 
     @abc.abstractmethod
     def advance(self, dt: float) -> None:

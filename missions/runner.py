@@ -137,8 +137,9 @@ def run_mission(
     finally:
         _stop_everything(root, hal)
     sim_time = hal.now() - t0
+    last = list(hal.last_command) if hal.last_command is not None else None
     return RunResult(outcome, reason, state, sim_time, time.monotonic() - wall0, ticks,
-                     hal.ground_truth() is not None, mission.spec.name)
+                     hal.ground_truth() is not None, mission.spec.name, extra={"last_command": last})
 
 
 def _setup(root: Any, hal: Backend, state: MissionState) -> None:

@@ -203,4 +203,7 @@ def test_lab_floor_script_matches_png(tmp_path: pathlib.Path) -> None:
     xy, kappa = module.centreline()
     drawn = module.draw(xy, module.place_patches(kappa, 0.001, len(module.OFFICES)))
     shipped = cv2.cvtColor(cv2.imread(str(MISSIONS / "worlds" / "lab_floor.png")), cv2.COLOR_BGR2RGB)
-    assert np.array_equal(drawn, shipped)
+    # Allow anti-aliasing differences between OpenCV builds, not a different drawing.
+    differs = np.any(drawn != shipped, axis=2)
+    assert differs.mean() < 0.002
+    assert np.abs(drawn.astype(int) - shipped.astype(int)).mean() < 0.5

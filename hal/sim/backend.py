@@ -207,10 +207,9 @@ class SimBackend(Backend):
 
     # ----------------------------------------------------------------- drive
 
-    def command(self, linear: float, angular: float) -> None:
-        v, w = self.clamp(linear, angular)
-        self._drive.command(v, w)
-        self.command_log.append((self._t, v, w))
+    def _send(self, linear: float, angular: float) -> None:
+        self._drive.command(linear, angular)
+        self.command_log.append((self._t, linear, angular))
 
     def odometry(self) -> Odometry:
         x, y, theta = self._drive.odometry_pose
