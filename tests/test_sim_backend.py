@@ -308,3 +308,17 @@ def test_ground_truth_names_the_office_under_the_camera() -> None:
     sim.command(0.2, 0.0)
     run(sim, 1.5)
     assert sim.ground_truth().office_under_camera is None
+
+
+def test_coarse_warp_and_upsampling_matches_a_full_resolution_warp() -> None:
+    """The speed-up (warp at 1/4 size, upsample) shows the same image as a full-size warp."""
+    sim = started(make_spec(noise_sigma=0.0), world=make_world(mpp=0.004))
+    renderer = sim._renderer
+    assert renderer.scale > 1  # the default down-looking camera magnifies the floor
+    run(sim, 1.0)
+    coarse = np.array(sim.latest_frame().image, dtype=int)
+    renderer.scale = 1
+    pose = sim._capture.pose
+    full = np.array(renderer.render(pose, (1.0, 1.0, 1.0), None, 0), dtype=int)
+    assert np.abs(coarse - full).mean() < 1.0
+    assert np.abs(coarse - full).max() < 40

@@ -23,6 +23,27 @@ from missions.schema import SimSpec
 _EPS = 1e-9
 
 
+def render_scale(camera: PinholeCamera, metres_per_px: float) -> int:
+    """1, 2 or 4: how much coarser than the image the warp may run without losing floor detail.
+
+    The finest floor detail is one floor-image pixel; sampling it every half pixel or finer
+    is enough. The footprint of an image pixel on the floor is largest at the top row.
+    """
+    pose = (0.0, 0.0, 0.0)
+    rows = [max(camera.sky_rows, 0), camera.height - 1]
+    worst = 0.0
+    for v in rows:
+        a = camera.image_to_floor(np.array([[camera.cx, v], [camera.cx + 1.0, v], [camera.cx, v + 1.0]]), pose)
+        if not np.all(np.isfinite(a)):
+            return 1
+        step = max(float(np.linalg.norm(a[1] - a[0])), float(np.linalg.norm(a[2] - a[0])))
+        worst = max(worst, step / metres_per_px)
+    for scale in (4, 2):
+        if worst * scale <= 0.5:
+            return scale
+    return 1
+
+
 @dataclass(frozen=True)
 class _Capture:
     """A camera exposure: which one, when, and where the robot truly was."""
@@ -37,6 +58,11 @@ class FloorRenderer:
 
     With steady lighting the lit floor is cached, so lighting costs nothing per frame; while
     the light changes every frame it is applied to the warped frame instead.
+
+    When the camera magnifies the floor image a lot (the default down-looking camera sees
+    0.26 mm per pixel of a 4 mm/px floor), the warp runs at 1/2 or 1/4 of the resolution and
+    is upsampled bilinearly: the floor texture has no detail the full-size warp could show,
+    and the warp is the simulator's biggest cost.
     """
 
     def __init__(self, world: World, camera: PinholeCamera, floor_rgb: tuple[int, int, int]) -> None:
@@ -44,6 +70,12 @@ class FloorRenderer:
         self.camera = camera
         self.floor = np.ascontiguousarray(world.floor, dtype=np.uint8)
         self.floor_rgb = floor_rgb
+        self.scale = render_scale(camera, world.metres_per_px)
+        s = self.scale
+        self._small_size = (-(-camera.width // s), -(-camera.height // s))
+        # small-image pixel -> full-image pixel, with OpenCV's pixel-centre convention of resize
+        self._small_to_full = np.array([[s, 0.0, (s - 1) / 2.0], [0.0, s, (s - 1) / 2.0], [0.0, 0.0, 1.0]])
+        self._small = np.empty((self._small_size[1], self._small_size[0], 3), np.uint8)
         self._buffer = np.empty((camera.height, camera.width, 3), np.uint8)
         self._lit_buffer = np.empty_like(self._buffer)
         self._last_multipliers: Multipliers | None = None
@@ -60,15 +92,17 @@ class FloorRenderer:
         else:
             src, border = self.floor, self.floor_rgb
         to_image = self.camera.floor_image_homography(pose, self.world.metres_per_px, self.world.origin_px)
-        cv2.warpPerspective(
-            src,
-            np.linalg.inv(to_image),
-            (self.camera.width, self.camera.height),
-            dst=self._buffer,
-            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=border,
-        )
+        image_to_floor = np.linalg.inv(to_image)
+        if self.scale == 1:
+            cv2.warpPerspective(src, image_to_floor, (self.camera.width, self.camera.height), dst=self._buffer,
+                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+        else:
+            cv2.warpPerspective(src, image_to_floor @ self._small_to_full, self._small_size, dst=self._small,
+                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+            cv2.resize(self._small, (self.camera.width, self.camera.height), dst=self._buffer,
+                       interpolation=cv2.INTER_LINEAR)
         sky = self.camera.sky_rows
         if sky:
             self._buffer[:sky] = border
