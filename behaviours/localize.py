@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections import Counter
+from typing import Any
 
 import py_trees
 
 from behaviours.base import MissionBehaviour
 from behaviours.state import DeliveryRecord, PatchUpdate
 from localization.bayes import CONTROLS
+from localization.mismatch import MismatchDetector
 from missions.schema import DoubleCheck as DoubleCheckSpec
 from missions.schema import Localization
 from perception.colour import NOTHING
@@ -61,6 +63,12 @@ class BayesUpdate(MissionBehaviour):
     def __init__(self, name: str, cfg: Localization) -> None:
         super().__init__(name)
         self.cfg = cfg
+        self.detector: MismatchDetector | None = None
+
+    def setup(self, **kwargs: Any) -> None:
+        super().setup(**kwargs)
+        mismatch = self.cfg.mismatch
+        self.detector = MismatchDetector(mismatch.min_evidence_ratio) if mismatch is not None else None  # per run
 
     def update(self) -> Status:
         state = self.state
@@ -68,8 +76,15 @@ class BayesUpdate(MissionBehaviour):
         state.tracker.mark_handled()
         if colour is None:
             return Status.FAILURE
-        estimate = state.filter.step(CONTROLS[self.cfg.control], colour)
         now = self.hal.now()
+        filt = state.filter
+        filt.predict(CONTROLS[self.cfg.control])
+        verdict = self.detector.check(filt.predictive(), colour) if self.detector is not None else None
+        filt.update(colour)
+        if verdict is not None and verdict.mismatch and self.cfg.mismatch is not None:
+            filt.relocalize(self.cfg.mismatch.relocalize_mix)
+            state.event(now, "relocalize", reading=colour, evidence=verdict.evidence, expected=verdict.expected)
+        estimate = filt.estimate()
         truth = self.hal.ground_truth()
         true_office = truth.office_under_camera if truth is not None else None
         update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
@@ -81,13 +96,17 @@ class BayesUpdate(MissionBehaviour):
         deliverable = (
             estimate.office in state.remaining_targets
             and estimate.probability >= self.cfg.deliver_confidence
-            and len(state.updates) >= self.cfg.min_updates
+            and self._agreeing_readings() >= self.cfg.min_updates
         )
         if deliverable:
             state.pending = DeliveryRecord(estimate.office, estimate.probability, now, true_office)
             state.event(now, "delivery_started", office=estimate.office, confidence=estimate.probability,
                         true_office=true_office)
         return Status.SUCCESS
+
+    def _agreeing_readings(self) -> int:
+        """Readings the delivery guard counts: all of them, or those since the last mismatch."""
+        return self.detector.consistent if self.detector is not None else len(self.state.updates)
 
 
 class FinishDelivery(MissionBehaviour):

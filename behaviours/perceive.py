@@ -2,24 +2,33 @@
 
 from __future__ import annotations
 
+import numpy as np
 import py_trees
 
 from behaviours.base import MissionBehaviour
-from missions.schema import ColourReading, LineDetector
-from perception.colour import NOTHING, make_classifier, read_colour, read_floor
+from behaviours.state import LineSighting
+from hal.base import Frame
+from missions.schema import ColourReading, LineDetector, Safety
+from perception.colour import NOTHING, make_classifier, read_colour
+from perception.frame_health import garbled_rows, same_image, signature
 from perception.line import detect_line
 
 
 class Perceive(MissionBehaviour):
     """Runs first on every tick; always SUCCESS. Only a new frame changes the readings."""
 
-    def __init__(self, name: str, line: LineDetector, colour: ColourReading, classifier_spec: object) -> None:
+    def __init__(self, name: str, line: LineDetector, colour: ColourReading, classifier_spec: object,
+                 safety: Safety | None = None) -> None:
         super().__init__(name)
         self.line_cfg = line
         self.colour_cfg = colour
         self.classifier_spec = classifier_spec
         self.classifier = make_classifier(classifier_spec)  # pure; its floor tracker is per run
+        self.safety = safety  # which unusable frames (frozen, corrupted) to ignore
         self._last_seq = -1
+        self._accepted: Frame | None = None  # the newest frame that passed the checks
+        self._signature: np.ndarray | None = None  # of the last accepted frame
+        self._rejecting: str | None = None
 
     def initialise(self) -> None:
         pass
@@ -27,32 +36,45 @@ class Perceive(MissionBehaviour):
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
         self.classifier = make_classifier(self.classifier_spec)
+        self.state.colour_fit = self.classifier.fit  # None unless the colours are calibrated
         self._last_seq = -1
+        self._accepted = None
+        self._signature = None
+        self._rejecting = None
 
     def update(self) -> py_trees.common.Status:
         state = self.state
-        frame = self.hal.latest_frame()
+        latest = self.hal.latest_frame()
         now = self.hal.now()
+        fresh = latest is not None and latest.seq != self._last_seq
+        if latest is not None and fresh:
+            self._last_seq = latest.seq
+            fresh = self._usable(latest, now)
+            if fresh:
+                self._accepted = latest
+        frame = self._accepted  # a rejected frame is as good as none: the stale guard sees its age
         state.frame = frame
         state.frame_age = float("inf") if frame is None else now - frame.stamp
-        state.new_frame = frame is not None and frame.seq != self._last_seq
+        state.new_frame = fresh
         if not state.new_frame:
             return py_trees.common.Status.SUCCESS
         assert frame is not None
-        self._last_seq = frame.seq
         image = frame.image
         state.line = detect_line(image, self.line_cfg)
+        if state.line.found and state.line.position_px is not None:
+            state.line_seen = LineSighting(frame.stamp, self.hal.odometry(), state.line.position_px, image.shape[1])
         rgb = read_colour(image, self.colour_cfg)
         detail = self.classifier.classify_detail(rgb)
         state.reading_rgb = rgb
         state.colour = detail.colour
         state.colour_distance = detail.distance
         if detail.colour == NOTHING and state.line.found and not state.tracker.on_patch:
-            floor = read_floor(image, self.colour_cfg)
-            if floor is not None:
-                self.classifier.observe_floor(floor)
-        if state.pending is not None:
-            return py_trees.common.Status.SUCCESS  # mid-delivery the camera swings off the patch and back
+            self.classifier.adapt(image, self.colour_cfg, self.line_cfg, state.line)  # follow the light
+        if state.pending is not None or state.searching:
+            # mid-delivery the camera swings off the patch and back; a line search may back onto one
+            return py_trees.common.Status.SUCCESS
+        if state.colour_fit is not None:
+            state.colour_fit.observe(detail, frame.stamp)  # do readings still fit the calibration?
         was_on = state.tracker.on_patch
         state.tracker.observe(detail.colour)
         if state.tracker.on_patch and not was_on:
@@ -61,3 +83,23 @@ class Perceive(MissionBehaviour):
             state.event(now, "patch_cleared", episode=state.tracker.episode)
         self.feedback_message = f"line={state.line.position_px} colour={detail.colour}"
         return py_trees.common.Status.SUCCESS
+
+    def _usable(self, frame: Frame, now: float) -> bool:
+        """False for a frame the safety settings reject: garbled, or a repeat of the last one."""
+        checks = self.safety
+        if checks is None or not (checks.reject_corrupted_frames or checks.reject_frozen_frames):
+            return True
+        reason = None
+        if checks.reject_corrupted_frames and garbled_rows(frame.image) > 0.0:
+            reason = "corrupted"
+        elif checks.reject_frozen_frames and same_image(frame.image, self._signature):
+            reason = "frozen"
+        elif checks.reject_frozen_frames:
+            self._signature = signature(frame.image)
+        if reason != self._rejecting:
+            if reason is None:
+                self.state.event(now, "frames_usable", after=self._rejecting)
+            else:
+                self.state.event(now, "frames_rejected", reason=reason)
+            self._rejecting = reason
+        return reason is None

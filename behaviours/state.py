@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from hal.base import Frame
+from hal.base import Frame, Odometry
 from localization.bayes import LoopBayesFilter
 from perception.colour import NOTHING
+from perception.fit import CalibrationFit
 from perception.line import LineObservation
 
 
@@ -65,6 +66,16 @@ class PatchUpdate:
     true_office: int | None
 
 
+@dataclass(frozen=True)
+class LineSighting:
+    """The last frame that showed the line: when, where the robot was (odometry), where in the image."""
+
+    time: float
+    odometry: Odometry | None
+    position_px: float
+    image_width: int
+
+
 @dataclass
 class DeliveryRecord:
     office: int
@@ -91,6 +102,9 @@ class MissionState:
     reading_rgb: np.ndarray | None = None
     colour: str = NOTHING
     colour_distance: float | None = None
+    colour_fit: CalibrationFit | None = None  # calibrated colours: do readings still fit the calibration?
+    line_seen: LineSighting | None = None  # refreshed by Perceive whenever a frame shows the line
+    searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
     # localization and delivery
     updates: list[PatchUpdate] = field(default_factory=list)
     pending: DeliveryRecord | None = None

@@ -5,15 +5,19 @@
 
 Speed is the simulated time over the wall time of the run loop (rendering, perception,
 tree, physics; not the one-off world build), in the same process, one mission at a time.
+Each run also writes its run log, as run-mission does by default (to a temporary folder;
+``--no-log`` for none), so the speed includes the logging.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -25,6 +29,9 @@ from hal.sim.worlds import build_world  # noqa: E402
 from missions.compiler import compile_mission  # noqa: E402
 from missions.loader import load_mission  # noqa: E402
 from missions.runner import run_mission  # noqa: E402
+from missions.telemetry.paths import new_log_path  # noqa: E402
+from missions.telemetry.world import world_sketch  # noqa: E402
+from missions.telemetry.writer import RunLog  # noqa: E402
 
 DEFAULT = ["missions/lab.yaml", "missions/lab_floor.yaml", "missions/seed.yaml"]
 
@@ -36,11 +43,18 @@ def seeds_from(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def run_one(path: str, seed: int) -> dict:
+def run_one(path: str, seed: int, log_dir: Path | None = None) -> dict:
     mission = load_mission(ROOT / path)
     world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
     hal = SimBackend(world, mission.spec.sim, seed=seed)
-    result = run_mission(compile_mission(mission), hal)
+    compiled = compile_mission(mission)
+    if log_dir is None:
+        result = run_mission(compiled, hal)
+    else:  # as run-mission does by default: the run log's cost is part of the speed
+        log_path = new_log_path(log_dir, path, "sim", seed)
+        with RunLog(log_path, compiled, hal, backend="sim", seed=seed, world=world_sketch(world)) as run_log:
+            result = run_mission(compiled, hal, on_tick=run_log.tick)
+            run_log.close(result.summary())
     s = result.summary()
     s["seed"] = seed
     s["speed_x_realtime"] = result.sim_time_s / max(result.wall_time_s, 1e-9)
@@ -69,14 +83,19 @@ def main() -> int:
     p.add_argument("missions", nargs="*", default=DEFAULT)
     p.add_argument("--seeds", default="1-20")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "missions.json"))
+    p.add_argument("--no-log", action="store_true",
+                   help="write no run logs (by default each run writes one, as run-mission does, to a temporary folder)")
     args = p.parse_args()
     seeds = seeds_from(args.seeds)
     results = {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-               "python": platform.python_version(), "seeds": [seeds[0], seeds[-1]], "missions": {}}
-    for path in args.missions:
-        runs = [run_one(path, seed) for seed in seeds]
-        results["missions"][path] = {"summary": summarise(runs), "runs": runs}
-        print(f"{path}: {json.dumps(results['missions'][path]['summary'])}", file=sys.stderr)
+               "python": platform.python_version(), "seeds": [seeds[0], seeds[-1]], "run_logs": not args.no_log,
+               "missions": {}}
+    logs = contextlib.nullcontext(None) if args.no_log else tempfile.TemporaryDirectory(prefix="run-logs-")
+    with logs as log_dir:
+        for path in args.missions:
+            runs = [run_one(path, seed, None if log_dir is None else Path(log_dir)) for seed in seeds]
+            results["missions"][path] = {"summary": summarise(runs), "runs": runs}
+            print(f"{path}: {json.dumps(results['missions'][path]['summary'])}", file=sys.stderr)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1))

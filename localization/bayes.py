@@ -100,6 +100,15 @@ class LoopBayesFilter:
     def likelihood(self, reading: str) -> np.ndarray:
         return self._likelihood[reading]
 
+    def predictive(self) -> dict[str, float]:
+        """p(z) = sum_x p(z | x) bel(x) for every reading z, under the current belief."""
+        return {z: float(lik @ self.belief) for z, lik in self._likelihood.items()}
+
+    def relocalize(self, mix: float) -> np.ndarray:
+        """Mix ``mix`` of uniform belief in: the belief was contradicted, so trust it less."""
+        self.belief = (1.0 - mix) * self.belief + mix / self.n
+        return self.belief
+
     @staticmethod
     def _normalised(v: np.ndarray) -> np.ndarray:
         total = float(v.sum())

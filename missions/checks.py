@@ -6,21 +6,23 @@ import math
 from pathlib import Path
 from typing import Any
 
+from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
 from missions.loader import LoadedMission
-from missions.schema import Mission, NearestColours, Office
+from missions.schema import GeneratedWorld, Mission, NearestColours, Office
 from missions.yaml_positions import PositionIndex
 
 NOTHING = "nothing"
 TOLERANCE = 1e-6
 
 
-def resolve(spec: Mission, positions: PositionIndex, path: Path) -> LoadedMission:
-    """Check ``spec`` and resolve labels to office indices."""
+def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_required: bool = True) -> LoadedMission:
+    """Check ``spec`` and resolve labels to office indices (and load a referenced calibration)."""
 
     def fail(message: str, *field: Any) -> MissionError:
         return MissionError(message, where=positions.where(tuple(field)), field=".".join(str(f) for f in field))
 
+    spec = attach_calibration(spec, positions, path, required=calibration_required)
     known = list(spec.colours.classes)
     if NOTHING in known:
         raise fail(f"'{NOTHING}' is reserved for 'no patch'; rename the class", "colours", "classes")
@@ -64,7 +66,37 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path) -> LoadedMissio
     _check_measurement_model(spec, set(colours), known, fail)
     _check_bands(spec, fail)
     _check_palette(spec, set(colours), fail)
+    _check_world_size(spec, fail)
+    _check_faults(spec, len(colours), fail)
     return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start)
+
+
+MAX_FLOOR_PX = 16_000_000  # a generated floor is built in float32 with a few full-size helpers: ~1 GB here
+
+
+def _check_world_size(spec: Mission, fail: Any) -> None:
+    g = spec.sim.world
+    if isinstance(g, GeneratedWorld):
+        px = math.ceil((g.width_m + 2 * g.margin_m) / g.resolution_m) * math.ceil((g.height_m + 2 * g.margin_m) / g.resolution_m)
+        if px > MAX_FLOOR_PX:
+            raise fail(f"the floor image would have {px / 1e6:.0f} million pixels; expected at most "
+                       f"{MAX_FLOOR_PX / 1e6:.0f} million: use a coarser resolution_m or a smaller loop", "sim", "world")
+
+
+def _check_faults(spec: Mission, n_offices: int, fail: Any) -> None:
+    """Injected faults must name offices on the map and colours in the palette."""
+    faults = spec.sim.faults
+    for kind in ("missed_patches", "false_patches", "kidnaps", "line_gaps"):
+        for i, fault in enumerate(getattr(faults, kind)):
+            key = "office" if kind == "missed_patches" else "to_office" if kind == "kidnaps" else "after_office"
+            office = getattr(fault, key)
+            if office >= n_offices:
+                raise fail(f"office {office} is not on the map; expected an index 0..{n_offices - 1}",
+                           "sim", "faults", kind, i, key)
+    for i, stain in enumerate(faults.false_patches):
+        if stain.colour not in spec.sim.palette:
+            raise fail(f"unknown colour '{stain.colour}'; expected one of {', '.join(spec.sim.palette)} (sim.palette)",
+                       "sim", "faults", "false_patches", i, "colour")
 
 
 def _check_state_model(spec: Mission, fail: Any) -> None:

@@ -7,6 +7,7 @@ gets the backend passed in. There is no silent fallback from the robot to the si
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import sys
@@ -17,13 +18,18 @@ from hal.base import Backend
 from missions.errors import BackendNotAvailable, MissionRunnerError, UsageError
 from missions.loader import LoadedMission, load_mission
 from missions.runner import Interrupted, RunResult, run_mission
+from missions.status_line import StatusLine
 
 
 # ------------------------------------------------------------------- backends
 
 
-def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime: bool) -> Backend:
-    """Construct the backend the mission names (or the simulator with --sim)."""
+def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime: bool,
+                 port: str | None = None, camera: str | None = None) -> Backend:
+    """Construct the backend the mission names (or the simulator with --sim).
+
+    ``port`` and ``camera`` override ``robot.port`` and ``robot.camera.source`` (real robots).
+    """
     name = "sim" if force_sim else mission.spec.robot.backend
     if name == "sim":
         from hal.sim.backend import SimBackend
@@ -33,6 +39,21 @@ def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime
         world = build_world(list(mission.colours), mission.start_before, spec.sim, mission.base_dir,
                             mission_file=mission.where("sim", "world"))
         return SimBackend(world, spec.sim, seed=seed, realtime=realtime)
+    if name in ("turtlebot", "dynamixel"):
+        from hal.capture import Capture, resolve_source
+
+        robot = mission.spec.robot
+        cam = robot.camera
+        source = camera if camera is not None else resolve_source(cam.source, mission.base_dir)
+        capture = Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s,
+                          loop=cam.loop)
+        if name == "turtlebot":
+            from hal.turtlebot import TurtleBotBackend
+
+            return TurtleBotBackend(robot, capture, port=port)
+        from hal.xm430 import XM430Backend
+
+        return XM430Backend(robot, capture, port=port)
     raise BackendNotAvailable(
         f"{mission.where('robot', 'backend')}: robot.backend: the '{name}' backend is not in this build yet; "
         "run with --sim to use the simulator"
@@ -45,10 +66,12 @@ def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime
 class Progress:
     """Human progress lines on stderr: one per patch, delivery and guard event."""
 
-    def __init__(self, mission: LoadedMission, stream: Any = sys.stderr, enabled: bool = True) -> None:
+    def __init__(self, mission: LoadedMission, stream: Any = sys.stderr, enabled: bool = True,
+                 status: StatusLine | None = None) -> None:
         self.mission = mission
         self.stream = stream
         self.enabled = enabled
+        self.status = status  # the live line on a terminal (None when stderr is not one)
         self._seen = 0
 
     def __call__(self, state: MissionState, t: float) -> None:
@@ -57,8 +80,16 @@ class Progress:
         for when, kind, data in state.events[self._seen:]:
             line = self._describe(kind, data)
             if line:
+                if self.status is not None:
+                    self.status.clear()
                 print(f"[{when:7.1f} s] {line}", file=self.stream)
         self._seen = len(state.events)
+        if self.status is not None:
+            self.status.update(state, t)
+
+    def close(self) -> None:
+        if self.status is not None:
+            self.status.clear()
 
     def _describe(self, kind: str, data: dict[str, Any]) -> str | None:
         labels = self.mission.labels
@@ -85,7 +116,7 @@ class Progress:
 
 def _parser_run() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run-mission", description="Run a delivery mission from a YAML file.")
-    p.add_argument("mission", help="mission YAML file, e.g. missions/lab.yaml")
+    p.add_argument("mission", nargs="?", help="mission YAML file, e.g. missions/lab.yaml")
     p.add_argument("--sim", action="store_true", help="run on the simulator whatever robot.backend says")
     p.add_argument("--seed", type=int, default=1, help="simulator random seed (default 1)")
     p.add_argument("--max-time", type=_positive, default=None, metavar="S",
@@ -93,6 +124,21 @@ def _parser_run() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true", help="pace the simulator to wall-clock time")
     p.add_argument("--json", action="store_true", help="print the run summary as one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--port", metavar="DEV", help="real robot: serial port of the OpenCR or U2D2 (overrides robot.port)")
+    p.add_argument("--camera", metavar="SRC",
+                   help="real robot: camera index, /dev/videoN, GStreamer pipeline, video file or image folder "
+                        "(overrides robot.camera.source)")
+    p.add_argument("--log", default="runs", metavar="DIR",
+                   help="write the run log (MCAP) into DIR, or to DIR itself if it ends in .mcap (default: ./runs)")
+    p.add_argument("--no-log", action="store_true", help="write no run log")
+    p.add_argument("--replay", metavar="RUN",
+                   help="do not drive: re-run perception and localization over the run log RUN (an .mcap file, or "
+                        "a folder: its newest log), with the models of the mission given (default: the logged one)")
+    p.add_argument("--mission", dest="replay_mission", metavar="OTHER.yaml",
+                   help="with --replay: the mission whose perception and localization models to replay with")
+    p.add_argument("--replay-from", choices=["auto", "frames", "readings"], default="auto",
+                   help="with --replay: the logged camera frames, the logged colour readings, or frames if they "
+                        "cover the run (default auto)")
     return p
 
 
@@ -111,16 +157,34 @@ def _raise_interrupted(signum: int, frame: Any) -> None:
 
 
 def run_mission_main(argv: Sequence[str] | None = None) -> int:
-    args = _parser_run().parse_args(argv)
+    parser = _parser_run()
+    args = parser.parse_args(argv)
+    if args.replay is not None:
+        return _replay(args)
+    if args.mission is None:
+        parser.error("a mission file is required (or --replay RUN)")
     previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+    run_log = None
     try:
         mission = load_mission(args.mission)
         from missions.compiler import compile_mission
 
         compiled = compile_mission(mission)
-        backend = make_backend(mission, force_sim=args.sim, seed=args.seed, realtime=args.realtime)
-        progress = Progress(mission, enabled=not args.quiet)
-        result = run_mission(compiled, backend, max_time_s=args.max_time, on_tick=progress)
+        backend = make_backend(mission, force_sim=args.sim, seed=args.seed, realtime=args.realtime,
+                               port=args.port, camera=args.camera)
+        live = None if args.quiet or not sys.stderr.isatty() else StatusLine(
+            mission.labels, sys.stderr, simulated=backend.ground_truth() is not None)
+        progress = Progress(mission, enabled=not args.quiet, status=live)
+        run_log = _open_run_log(args, mission, compiled, backend, argv)
+        with run_log if run_log is not None else contextlib.nullcontext():
+            try:
+                result = run_mission(compiled, backend, max_time_s=args.max_time,
+                                     on_tick=progress if run_log is None else _each_tick(progress, run_log.tick))
+            finally:
+                progress.close()
+            if run_log is not None:
+                result.extra["log"] = str(run_log.path)
+                run_log.close(result.summary())
     except MissionRunnerError as exc:
         print(f"run-mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
@@ -130,6 +194,8 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     _report(result, args.json)
+    if run_log is not None and not args.quiet:
+        print(f"run log: {run_log.path} (figures: mission report {run_log.path})", file=sys.stderr)
     return result.exit_code
 
 
@@ -142,6 +208,46 @@ def _report(result: RunResult, as_json: bool) -> None:
           f"in {result.sim_time_s:.1f} s ({result.ticks} ticks, {result.wall_time_s:.1f} s wall)", file=sys.stderr)
 
 
+def _open_run_log(args: argparse.Namespace, mission: LoadedMission, compiled: Any, backend: Backend,
+                  argv: Sequence[str] | None) -> Any:
+    """The run log for this run (see missions/telemetry), or None with --no-log."""
+    if args.no_log:
+        return None
+    from missions.telemetry.paths import new_log_path
+    from missions.telemetry.world import world_sketch
+    from missions.telemetry.writer import RunLog
+
+    name = "sim" if args.sim else mission.spec.robot.backend
+    seed = args.seed if name == "sim" else None
+    world = getattr(backend, "world", None)  # the simulator's floor, for the trajectory figure
+    return RunLog(new_log_path(args.log, args.mission, name, seed), compiled, backend, backend=name, seed=seed,
+                  argv=list(sys.argv[1:] if argv is None else argv),
+                  world=world_sketch(world) if world is not None else None)
+
+
+def _each_tick(*observers: Any) -> Any:
+    def on_tick(state: MissionState, t: float) -> None:
+        for observer in observers:
+            observer(state, t)
+    return on_tick
+
+
+def _replay(args: argparse.Namespace) -> int:
+    """run-mission --replay RUN [--mission OTHER.yaml]: no driving; print the comparison."""
+    from missions.replay import replay_run
+
+    if args.mission and args.replay_mission:
+        print("run-mission: error: give the replay's mission once (as MISSION or --mission), not both", file=sys.stderr)
+        return 2
+    try:
+        result = replay_run(args.replay, args.replay_mission or args.mission, source=args.replay_from)
+    except MissionRunnerError as exc:
+        print(f"run-mission: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    print(json.dumps(result.summary()) if args.json else result.text())
+    return 0
+
+
 # ---------------------------------------------------------------------- mission
 
 
@@ -152,6 +258,29 @@ def _parser_tools() -> argparse.ArgumentParser:
     check.add_argument("files", nargs="+")
     show = sub.add_parser("show", help="print the compiled behaviour tree")
     show.add_argument("file")
+    view = show.add_mutually_exclusive_group()
+    view.add_argument("--dot", dest="view", action="store_const", const="dot", help="as Graphviz dot text")
+    view.add_argument("--svg", dest="view", action="store_const", const="svg", help="as an SVG picture (no Graphviz needed)")
+    view.add_argument("--xml", dest="view", action="store_const", const="xml",
+                      help="as BehaviorTree.CPP v4 XML (opens in Groot2)")
+    report = sub.add_parser("report", help="figures (PNG) and a text summary from a run log")
+    report.add_argument("run", help="a run log (.mcap), or a folder of them (the newest is used)")
+    report.add_argument("--out", metavar="DIR", help="where to write them (default: beside the log, RUN-report/)")
+    schema = sub.add_parser("schema", help="print the JSON Schema of mission files (editor completion and checks)")
+    schema.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
+    doctor = sub.add_parser("doctor", help="check the robot's hardware before a run (exit 0 if ready, 1 if not)")
+    doctor.add_argument("file", help="the mission to run (its robot section names the devices)")
+    doctor.add_argument("--port", metavar="DEV", help="serial port (overrides robot.port)")
+    doctor.add_argument("--camera", metavar="SRC", help="camera source (overrides robot.camera.source)")
+    calibrate = sub.add_parser("calibrate", help="learn the colours from one lap and write the calibration file "
+                               "(exit 0; 1 if the lap fails or does not match the map)")
+    calibrate.add_argument("file", help="the mission (its map says which colours come in which order)")
+    calibrate.add_argument("--sim", action="store_true", help="drive the lap in the simulator, whatever robot.backend says")
+    calibrate.add_argument("--seed", type=int, default=1, help="simulator random seed (default 1)")
+    calibrate.add_argument("--from", dest="recording", metavar="RUN_OR_VIDEO",
+                           help="read a recorded lap (a video file or a folder of images) instead of driving one")
+    calibrate.add_argument("--out", metavar="FILE",
+                           help="where to write it (default: the file colours.file names, else calibration/NAME.yaml)")
     return p
 
 
@@ -161,11 +290,61 @@ def mission_main(argv: Sequence[str] | None = None) -> int:
         if args.command == "check":
             return _check(args.files)
         if args.command == "show":
-            return _show(args.file)
+            return _show(args.file, args.view)
+        if args.command == "report":
+            return _report_run(args.run, args.out)
+        if args.command == "schema":
+            return _schema(args.out)
+        if args.command == "doctor":
+            return _doctor(args.file, args.port, args.camera)
+        if args.command == "calibrate":
+            return _calibrate(args.file, args.sim, args.seed, args.recording, args.out)
     except MissionRunnerError as exc:
         print(f"mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
     raise UsageError(f"unknown command {args.command}")
+
+
+def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str | None) -> int:
+    """mission calibrate: one lap (driven here, or a recording) -> the calibration file; a report on stdout."""
+    from pathlib import Path
+
+    from missions import calibrate as cal
+    from missions.calibrate import describe_lighting
+
+    mission = load_mission(file, calibration_required=False)
+    if recording is not None:
+        frames = cal.read_recording(mission, Path(recording))
+        source = {"kind": "video", "mission": file, "path": recording}
+    else:
+        backend = make_backend(mission, force_sim=sim, seed=seed, realtime=False)
+        previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+        try:
+            frames, _ = cal.drive_lap(mission, backend)
+        except (KeyboardInterrupt, Interrupted):
+            print("mission: calibration interrupted (robot stopped); nothing written", file=sys.stderr)
+            return 130
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        if sim or mission.spec.robot.backend == "sim":
+            source = {"kind": "sim", "mission": file, "seed": seed, "lighting": describe_lighting(mission.spec.sim.lighting)}
+        else:
+            source = {"kind": "robot", "mission": file, "backend": mission.spec.robot.backend}
+    result = cal.save(mission, cal.fit(mission, frames), source, Path(out) if out else None)
+    print("\n".join(cal.report(result)))
+    return 0
+
+
+def _doctor(file: str, port: str | None, camera: str | None) -> int:
+    """mission doctor: the hardware report on stdout; exit 0 when ready, 1 with problems."""
+    from hal.capture import resolve_source
+    from missions.doctor import run_doctor
+
+    mission = load_mission(file)
+    source = camera if camera is not None else resolve_source(mission.spec.robot.camera.source, mission.base_dir)
+    report = run_doctor(mission, port=port, camera=source)
+    print(report.render())
+    return report.exit_code
 
 
 def _check(files: list[str]) -> int:
@@ -181,13 +360,49 @@ def _check(files: list[str]) -> int:
     return status
 
 
-def _show(file: str) -> int:
+def _show(file: str, view: str | None = None) -> int:
     import py_trees
 
     from missions.compiler import compile_mission
 
     compiled = compile_mission(load_mission(file))
+    if view is not None:
+        from missions import treeviews
+
+        if view == "dot":
+            sys.stdout.write(treeviews.to_dot(compiled.root))
+        elif view == "svg":
+            sys.stdout.write(treeviews.to_svg(compiled.root))
+        else:
+            sys.stdout.write(treeviews.to_btcpp_xml(compiled.root, source=f"mission show --xml {file}"))
+        return 0
     print(py_trees.display.unicode_tree(compiled.root))
+    return 0
+
+
+def _report_run(run: str, out: str | None) -> int:
+    from missions.report import make_report
+
+    report = make_report(run, out)
+    print(report.summary)
+    for path in report.files:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _schema(out: str | None) -> int:
+    from missions.json_schema import mission_json_schema
+
+    text = json.dumps(mission_json_schema(), indent=2) + "\n"
+    if out is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(out, "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write the schema ({exc.strerror or exc})") from None
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 

@@ -11,6 +11,7 @@ holds runs, so the guard and the stop condition always take priority::
         Deliver {-}: DeliveryPending? -> approach, turn left, pause, turn back, depart, finish
         Read patch {-}: NewPatch? -> DoubleCheck -> BayesUpdate
         Cross patch {-}: OnPatch? -> CrossPatch
+        Search line {-}: LineLost? -> SearchLine (with line_following.lost_line.search)
         FollowLine
 """
 
@@ -26,6 +27,7 @@ from behaviours.conditions import CameraStale, DeliveryPending, MissionDone, New
 from behaviours.localize import BayesUpdate, DoubleCheck, FinishDelivery
 from behaviours.motion import CrossPatch, DriveFor, FollowLine, Halt, OdometryTurn, TimedTurn
 from behaviours.perceive import Perceive
+from behaviours.search import LineLost, SearchLine
 from behaviours.state import MissionState, PatchTracker
 from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
 from missions.loader import LoadedMission
@@ -87,9 +89,18 @@ def delivery_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
     return _seq("Deliver", [DeliveryPending("Delivery pending?"), *steps], memory=True)
 
 
+def search_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
+    """With ``line_following.lost_line.search``: after timeout_s without the line, search for it."""
+    lost = mission.spec.line_following.lost_line
+    if lost.search is None:
+        return []
+    return [_seq("Search line", [LineLost("Line lost?", lost.timeout_s), SearchLine("Search", lost.search)],
+                 memory=True)]
+
+
 def compile_mission(mission: LoadedMission) -> CompiledMission:
     spec = mission.spec
-    perceive = Perceive("Perceive", spec.perception.line, spec.perception.colour, spec.colours)
+    perceive = Perceive("Perceive", spec.perception.line, spec.perception.colour, spec.colours, safety=spec.safety)
     guard = _seq("Stale camera guard", [
         CameraStale("Camera stale?", spec.safety.stale_frame_s),
         Halt("Wait for camera"),
@@ -103,7 +114,8 @@ def compile_mission(mission: LoadedMission) -> CompiledMission:
     cross = _seq("Cross patch", [OnPatch("On patch?"), CrossPatch("Drive across", spec.crossing)], memory=True)
     follow = FollowLine("Follow line", spec.line_following)
     behave = py_trees.composites.Selector(
-        name="Behave", memory=False, children=[guard, finish, delivery_branch(mission), read_patch, cross, follow]
+        name="Behave", memory=False,
+        children=[guard, finish, delivery_branch(mission), read_patch, cross, *search_branch(mission), follow]
     )
     root = _seq(spec.name or "Mission", [perceive, behave], memory=False)
     return CompiledMission(mission, root)

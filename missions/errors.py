@@ -43,3 +43,29 @@ class BackendError(MissionRunnerError):
 
 class BackendNotAvailable(BackendError, LookupError):
     """The mission names a backend this installation cannot provide."""
+
+
+class CommunicationError(BackendError, IOError):
+    """The link to a device failed: no answer, a corrupt answer, or the port went away."""
+
+
+class DeviceError(BackendError):
+    """A device answered but refused an instruction, or reports a fault or an unsafe state."""
+
+
+class CameraError(BackendError):
+    """The camera could not be opened, or stopped delivering frames."""
+
+
+class RunLogError(MissionRunnerError):
+    """A run log cannot be written, or a file given as a run log is not one: exit code 2."""
+
+    exit_code = 2
+
+
+class MissingExtra(MissionRunnerError):
+    """A command needs an optional dependency that is not installed (the message says which extra)."""
+
+
+class CalibrationError(MissionRunnerError):
+    """`mission calibrate` could not learn the colours: the lap failed, or it does not match the map (exit 1)."""

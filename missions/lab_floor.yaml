@@ -54,13 +54,19 @@ localization:
   deliver_confidence: 0.9
   min_updates: 3          # 3 readings are the least that can be unique on this map
   uniform_mix: 0.005      # lets a wrong belief recover
+  mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
+    min_evidence_ratio: 0.15
+    relocalize_mix: 0.5
 
 line_following:
   controller: {kind: pd, kp: 0.008, kd: 0.0008, max_angular: 1.5}
   cruise_speed: 0.18
   setpoint_px: 320
   slow_down: 0.5
-  lost_line: {speed: 0.05, timeout_s: 4.0}
+  lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found
+    speed: 0.05
+    timeout_s: 4.0
+    search: {back_up_m: 0.3, speed: 0.05, sweep_deg: 90, angular_speed: 0.6}
 
 patch_detection: {enter_frames: 2, clear_frames: 3}
 
@@ -82,7 +88,7 @@ delivery:
   pause_s: 1.0
 
 stop_when: {all_delivered: true, time_s: 600}
-safety: {stale_frame_s: 0.3}
+safety: {stale_frame_s: 0.3, reject_frozen_frames: true, reject_corrupted_frames: true}
 runner: {tick_hz: 20}
 
 robot:

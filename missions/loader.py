@@ -45,8 +45,12 @@ class LoadedMission:
         return self.positions.where(tuple(field))
 
 
-def load_mission(path: str | Path) -> LoadedMission:
-    """Load and validate ``path``; raise :class:`MissionError` on any problem."""
+def load_mission(path: str | Path, *, calibration_required: bool = True) -> LoadedMission:
+    """Load and validate ``path``; raise :class:`MissionError` on any problem.
+
+    ``calibration_required=False`` lets a referenced calibration file be missing (only for
+    `mission calibrate`, which writes it).
+    """
     path = Path(path)
     file = str(path)
     try:
@@ -55,10 +59,12 @@ def load_mission(path: str | Path) -> LoadedMission:
         raise MissionError("no such file; expected a mission YAML file", where=file) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise MissionError(f"cannot read the file ({exc})", where=file) from None
-    return load_mission_text(text, file, base_path=path)
+    return load_mission_text(text, file, base_path=path, calibration_required=calibration_required)
 
 
-def load_mission_text(text: str, file: str = "<mission>", base_path: Path | None = None) -> LoadedMission:
+def load_mission_text(
+    text: str, file: str = "<mission>", base_path: Path | None = None, *, calibration_required: bool = True
+) -> LoadedMission:
     data, positions = load_with_positions(text, file)
     if not isinstance(data, dict):
         raise MissionError(
@@ -71,7 +77,7 @@ def load_mission_text(text: str, file: str = "<mission>", base_path: Path | None
         raise _first_error(exc, data, positions) from None
     from missions.checks import resolve  # local: checks imports LoadedMission
 
-    return resolve(spec, positions, base_path or Path(file))
+    return resolve(spec, positions, base_path or Path(file), calibration_required=calibration_required)
 
 
 # --------------------------------------------------------------- error mapping

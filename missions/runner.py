@@ -65,6 +65,8 @@ class RunResult:
             out["missed_targets"] = missed_targets(s)
             out["offices_to_localize"] = offices_to_localize(s)
             out["true_offices"] = [u.true_office for u in s.updates]
+        if s.colour_fit is not None:
+            out["calibration_fit"] = s.colour_fit.summary()  # when readings stopped fitting the calibration
         out.update(self.extra)
         return out
 

@@ -8,7 +8,8 @@ that mean into a colour name or :data:`NOTHING`:
 - :class:`NearestClassifier`: nearest calibrated reference after a per-channel gain that
   maps the floor seen now back onto the calibration floor (follows dimming and casts),
   with a reject distance, a margin against straddling two colours, and the whole
-  floor-to-line segment as a "nothing" candidate (a floor reading with some tape in it).
+  floor-to-line segment as a "nothing" candidate (a floor reading with some tape in it);
+- :class:`perception.calibrated.CalibratedClassifier`: models learned by `mission calibrate`.
 
 Pure functions and small stateful classes over numpy arrays; no I/O.
 """
@@ -17,12 +18,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
 
-from missions.schema import ColourReading, NearestColours, ThresholdColours
-from perception.line import band_rows, chroma, grey_percentile, sampled_rows
+from missions.schema import CalibratedColours, ColourReading, LineDetector, NearestColours, ThresholdColours
+from perception.line import LineObservation, band_rows, chroma, grey_percentile, sampled_rows
 
 NOTHING = "nothing"
 
@@ -76,6 +78,8 @@ class Classification:
 class ThresholdClassifier:
     """The report's Table 1: inclusive boxes in listed order, first match wins."""
 
+    fit = None  # no calibration to fit
+
     def __init__(self, spec: ThresholdColours) -> None:
         self._boxes = [
             (name, np.array([box.r, box.g, box.b], dtype=np.float64)) for name, box in spec.classes.items()
@@ -94,6 +98,9 @@ class ThresholdClassifier:
     def observe_floor(self, rgb: np.ndarray | None) -> None:
         """Fixed thresholds do not follow the light (that is their weakness)."""
 
+    def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
+        """Fixed thresholds do not follow the light."""
+
 
 def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """Euclidean distance from point x to the segment [a, b]."""
@@ -105,6 +112,8 @@ def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 class NearestClassifier:
     """Nearest reference colour after floor-referenced white balance, with rejection."""
+
+    fit = None  # hand-measured references, no calibration to fit
 
     def __init__(self, spec: NearestColours) -> None:
         self.spec = spec
@@ -121,6 +130,10 @@ class NearestClassifier:
             return
         rate = self.spec.floor_tracking_rate
         self.floor_seen = (1.0 - rate) * self.floor_seen + rate * np.asarray(rgb, dtype=np.float64)
+
+    def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
+        """A frame with no patch in view: follow the floor colour (the band's bright grey pixels)."""
+        self.observe_floor(read_floor(image, reading))
 
     def gains(self) -> np.ndarray:
         """Per-channel gains that map the floor seen now onto the calibration floor."""
@@ -142,10 +155,18 @@ class NearestClassifier:
         return self.classify_detail(rgb).colour
 
 
-def make_classifier(spec: ThresholdColours | NearestColours) -> ThresholdClassifier | NearestClassifier:
+def make_classifier(spec: ThresholdColours | NearestColours | CalibratedColours) -> Any:
     """The classifier the mission's ``colours.method`` asks for."""
     if isinstance(spec, ThresholdColours):
         return ThresholdClassifier(spec)
     if isinstance(spec, NearestColours):
         return NearestClassifier(spec)
-    raise TypeError(f"expected ThresholdColours or NearestColours, got {type(spec).__name__}")
+    if isinstance(spec, CalibratedColours):
+        from perception.calibrated import CalibratedClassifier  # it builds on this module
+
+        if spec.model is None:
+            raise ValueError("colours.method 'calibrated': the calibration was not loaded (load the mission with "
+                             "missions.loader.load_mission)")
+        return CalibratedClassifier(spec.model, rate=spec.floor_tracking_rate, track=spec.track_floor,
+                                    gate=spec.reject_distance, margin=spec.margin, source=spec.calibration_path)
+    raise TypeError(f"expected ThresholdColours, NearestColours or CalibratedColours, got {type(spec).__name__}")

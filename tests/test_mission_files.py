@@ -77,7 +77,7 @@ CASES = [
     ("duplicate key", LAB.replace("targets: [4, 6, 8]", "targets: [4, 6, 8]\ntargets: [1]"), "targets: [1]",
      r"targets: duplicate key \(first defined at line \d+\)"),
     ("unknown method", LAB.replace("method: nearest", "method: nearst"), "method: nearst",
-     r"colours\.method: expected one of 'thresholds', 'nearest', got 'nearst'"),
+     r"colours\.method: expected one of 'thresholds', 'nearest', 'calibrated', got 'nearst'"),
 ]
 
 

@@ -6,16 +6,28 @@ newest frame is ever read; rendering on read keeps the simulator far faster than
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import cv2
 import numpy as np
 
 from hal.base import Backend, Frame, GroundTruth, Odometry, Pose
 from hal.sim.camera import PinholeCamera, PoseTuple
+from hal.sim.faults import NO_FAULTS, CaptureFaults, FaultInjector
 from hal.sim.kinematics import DifferentialDrive
-from hal.sim.lighting import NEUTRAL, LightingSchedule, Multipliers, NoiseBank, apply_lighting, lit_colour
+from hal.sim.lighting import (
+    NEUTRAL,
+    Light,
+    LightingSchedule,
+    Multipliers,
+    NoiseBank,
+    apply_lighting,
+    motion_kernel,
+    vignette_map,
+)
 from hal.sim.world import World
 from missions.errors import BackendError
 from missions.schema import SimSpec
@@ -51,21 +63,36 @@ class _Capture:
     index: int
     stamp: float
     pose: PoseTuple
+    faults: CaptureFaults = NO_FAULTS
+    source: "_Capture | None" = None  # a frozen camera repeats this earlier exposure's image
+
+
+@dataclass(frozen=True)
+class Optics:
+    """What the renderer needs to know about the camera beyond its projection.
+
+    ``motion`` returns the robot's body velocity (v m/s, w rad/s) now, for motion blur;
+    ``fps`` turns a frame key into an exposure time, for mains flicker.
+    """
+
+    vignetting: float = 0.0
+    fps: float = 30.0
+    motion: Callable[[], tuple[float, float]] | None = None
 
 
 class FloorRenderer:
-    """One warp of the floor image per frame, then lighting, then noise.
-
-    With steady lighting the lit floor is cached, so lighting costs nothing per frame; while
-    the light changes every frame it is applied to the warped frame instead.
+    """One warp of the floor image per frame, then blur, vignetting, light, then noise.
 
     When the camera magnifies the floor image a lot (the default down-looking camera sees
     0.26 mm per pixel of a 4 mm/px floor), the warp runs at 1/2 or 1/4 of the resolution and
     is upsampled bilinearly: the floor texture has no detail the full-size warp could show,
-    and the warp is the simulator's biggest cost.
+    and the warp is the simulator's biggest cost. Motion blur and vignetting are smooth, so
+    they run on the small image too (a blur of 20 image pixels is 5 small ones); the light
+    (a colour matrix with glare, :class:`~hal.sim.lighting.Light`) is applied at full size.
     """
 
-    def __init__(self, world: World, camera: PinholeCamera, floor_rgb: tuple[int, int, int]) -> None:
+    def __init__(self, world: World, camera: PinholeCamera, floor_rgb: tuple[int, int, int],
+                 optics: Optics | None = None) -> None:
         self.world = world
         self.camera = camera
         self.floor = np.ascontiguousarray(world.floor, dtype=np.uint8)
@@ -78,54 +105,76 @@ class FloorRenderer:
         self._small = np.empty((self._small_size[1], self._small_size[0], 3), np.uint8)
         self._buffer = np.empty((camera.height, camera.width, 3), np.uint8)
         self._lit_buffer = np.empty_like(self._buffer)
-        self._last_multipliers: Multipliers | None = None
-        self._lit_key: Multipliers = NEUTRAL
-        self._lit_floor = self.floor
-        self._lit_rgb = floor_rgb
+        self._vignettes: dict[tuple[int, int], np.ndarray] = {}
+        self.optics = optics or Optics()
 
-    def render(self, pose: PoseTuple, multipliers: Multipliers, noise: NoiseBank | None, key: int) -> np.ndarray:
-        """A new read-only RGB frame of the floor seen from ``pose``."""
-        steady = multipliers == NEUTRAL or multipliers == self._last_multipliers
-        self._last_multipliers = multipliers
-        if steady:
-            src, border = self._lit(multipliers)
-        else:
-            src, border = self.floor, self.floor_rgb
+    def render(self, pose: PoseTuple, light: "Light | Multipliers", noise: NoiseBank | None, key: int) -> np.ndarray:
+        """A new read-only RGB frame of the floor seen from ``pose`` (``key``: the frame number)."""
+        light = Light.of(light)
+        border = self.floor_rgb
         to_image = self.camera.floor_image_homography(pose, self.world.metres_per_px, self.world.origin_px)
         image_to_floor = np.linalg.inv(to_image)
         if self.scale == 1:
-            cv2.warpPerspective(src, image_to_floor, (self.camera.width, self.camera.height), dst=self._buffer,
+            cv2.warpPerspective(self.floor, image_to_floor, (self.camera.width, self.camera.height), dst=self._buffer,
                                 flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                 borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+            self._optics(self._buffer, pose, light, 1)
         else:
-            cv2.warpPerspective(src, image_to_floor @ self._small_to_full, self._small_size, dst=self._small,
+            cv2.warpPerspective(self.floor, image_to_floor @ self._small_to_full, self._small_size, dst=self._small,
                                 flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                 borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+            self._optics(self._small, pose, light, self.scale)
             cv2.resize(self._small, (self.camera.width, self.camera.height), dst=self._buffer,
                        interpolation=cv2.INTER_LINEAR)
         sky = self.camera.sky_rows
         if sky:
             self._buffer[:sky] = border
-        shown = self._buffer if steady else apply_lighting(self._buffer, multipliers, dst=self._lit_buffer)
+        flicker = light.flicker_factor(key / self.optics.fps)
+        identity = light.is_plain and light.multipliers == NEUTRAL and flicker == 1.0
+        shown = self._buffer if identity else apply_lighting(self._buffer, light, dst=self._lit_buffer,
+                                                             flicker=flicker)
         out = noise.add(shown, key) if noise is not None else shown.copy()
         out.flags.writeable = False
         return out
 
-    def _lit(self, multipliers: Multipliers) -> tuple[np.ndarray, tuple[int, int, int]]:
-        if multipliers != self._lit_key:
-            if multipliers == NEUTRAL:
-                self._lit_floor, self._lit_rgb = self.floor, self.floor_rgb
-            else:
-                self._lit_floor = apply_lighting(self.floor, multipliers)
-                self._lit_rgb = lit_colour(self.floor_rgb, multipliers)
-            self._lit_key = multipliers
-        return self._lit_floor, self._lit_rgb
+    def _optics(self, image: np.ndarray, pose: PoseTuple, light: Light, scale: int) -> None:
+        """Motion blur and vignetting, in place, on an image ``scale`` times smaller than the frame."""
+        kernel = self._blur_kernel(pose, light.exposure_s, scale)
+        if kernel is not None:
+            image[:] = cv2.filter2D(image, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+        if self.optics.vignetting > 0.0:
+            h, w = image.shape[:2]
+            fall_off = self._vignettes.get((w, h))
+            if fall_off is None:
+                v = np.rint(255.0 * vignette_map(w, h, self.optics.vignetting)).astype(np.uint8)
+                fall_off = self._vignettes[(w, h)] = cv2.merge([v, v, v])
+            cv2.multiply(image, fall_off, dst=image, scale=1.0 / 255.0)
+
+    def _blur_kernel(self, pose: PoseTuple, exposure_s: float, scale: int) -> np.ndarray | None:
+        """Where the floor point at the image centre moves during the exposure, as a line kernel."""
+        if exposure_s <= 0.0 or self.optics.motion is None:
+            return None
+        v, w = self.optics.motion()
+        if v == 0.0 and w == 0.0:
+            return None
+        x, y, th = pose
+        half = exposure_s / 2.0
+        before = (x - v * half * math.cos(th), y - v * half * math.sin(th), th - w * half)
+        after = (x + v * half * math.cos(th), y + v * half * math.sin(th), th + w * half)
+        centre = self.camera.image_to_floor(np.array([self.camera.cx, self.camera.cy]), pose)
+        a, b = self.camera.project(centre, before), self.camera.project(centre, after)
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+            return None
+        dx, dy = (b - a) / scale
+        return motion_kernel(float(dx), float(dy))
 
 
 class SimBackend(Backend):
     """A TurtleBot3 Waffle Pi on a simulated floor; time passes only in :meth:`advance`."""
 
     def __init__(self, world: World, spec: SimSpec, *, seed: int = 0, realtime: bool = False) -> None:
+        self._faults = FaultInjector(spec, world, seed=int(seed))  # stains and tape gaps repaint a copy
+        world = self._faults.world
         self.world = world
         self.spec = spec
         self.realtime = realtime
@@ -134,8 +183,14 @@ class SimBackend(Backend):
         self.camera = PinholeCamera.from_spec(spec.camera)
         self.lighting = LightingSchedule(spec.lighting)
         self._renderer = FloorRenderer(world, self.camera, _floor_rgb(world, spec))
+        # scene 0 is the world; scene i + 1 the world without missed patch i (sim.faults.missed_patches)
+        self._scenes = [self._renderer] + [FloorRenderer(w, self.camera, _floor_rgb(w, spec))
+                                           for w in self._faults.hidden_scenes]
+        optics = Optics(spec.camera.vignetting, float(spec.camera.fps), lambda: self._drive.body_velocity)
+        for scene in self._scenes:
+            scene.optics = optics  # vignetting, motion blur and flicker for every scene alike
+        self._frozen: tuple[int, np.ndarray] | None = None  # (exposure index, image) a frozen camera repeats
         self._fps = float(spec.camera.fps)
-        self._dropouts = [(d.at_s, d.at_s + d.duration_s) for d in spec.faults.camera_dropouts]
         self._noise: NoiseBank | None = None
         self._noise_seed: int | None = None
         self._running = False
@@ -161,6 +216,8 @@ class SimBackend(Backend):
         self._captured = 0
         self._capture: _Capture | None = None
         self._frame: Frame | None = None
+        self._faults.reset(self.seed)
+        self._frozen = None
         self.command_log = []
         self._wall_start = time.monotonic()
         if self._running:
@@ -199,9 +256,11 @@ class SimBackend(Backend):
         while (t_cap := self._next_capture / self._fps) <= t_end + _EPS:
             if t_cap > t_end:  # the tick ends on a frame instant up to rounding: snap to it
                 t_end, self._t_carry = t_cap, 0.0
+            self._faults.act_on_drive(self._t, self._drive)  # kidnaps and slip bursts, per frame interval
             self._drive.step(t_cap - self._t)
             self._t = max(self._t, t_cap)
             self._take_captures_until(t_cap)
+        self._faults.act_on_drive(self._t, self._drive)
         self._drive.step(t_end - self._t)
         self._t = t_end
         if self.realtime:
@@ -226,18 +285,36 @@ class SimBackend(Backend):
         while self._next_capture / self._fps <= t + _EPS:
             stamp = self._next_capture / self._fps
             self._next_capture += 1
-            if not any(a <= stamp < b for a, b in self._dropouts):
+            if not self._faults.drops(stamp):
                 self._captured += 1
-                self._capture = _Capture(self._captured - 1, stamp, self._drive.true_pose)
+                pose = self._drive.true_pose
+                faults = self._faults.at_capture(stamp, self.camera.centre_floor_point(pose)) \
+                    if self._faults.active else NO_FAULTS
+                previous = self._capture
+                source = (previous.source or previous) if faults.frozen and previous is not None else None
+                self._capture = _Capture(self._captured - 1, stamp, pose, faults, source)
 
     def latest_frame(self) -> Frame | None:
         """The newest capture, rendered on first read; the same Frame object until a newer one."""
         cap = self._capture
         if cap is None or (self._frame is not None and self._frame.seq == cap.index):
             return self._frame
-        image = self._renderer.render(cap.pose, self.lighting.multipliers(cap.stamp), self._noise, cap.index)
+        if cap.source is not None:  # frozen: the very same image again, with a new stamp
+            if self._frozen is None or self._frozen[0] != cap.source.index:
+                self._frozen = (cap.source.index, self._render(cap.source))
+            image = self._frozen[1]
+        else:
+            image = self._render(cap)
+        if cap.faults.corrupt_rows:
+            image = self._faults.corrupt(image, cap.index, cap.faults.corrupt_rows)
         self._frame = Frame(image=image, stamp=cap.stamp, seq=cap.index)
         return self._frame
+
+    def _render(self, cap: _Capture) -> np.ndarray:
+        light = self.lighting.light(cap.stamp)
+        if cap.faults.light != NEUTRAL:  # a sudden lighting step (sim.faults.lighting_steps) on top
+            light = light.scaled(cast=cap.faults.light)
+        return self._scenes[cap.faults.scene].render(cap.pose, light, self._noise, cap.index)
 
     # ----------------------------------------------------------------- drive
 

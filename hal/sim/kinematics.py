@@ -58,6 +58,12 @@ class DifferentialDrive:
         self._slip_right = sigma * self._normal() if sigma > 0 else 0.0
         self._h_cached = -1.0
         self._lag_keep = self._slip_keep = self._slip_kick = 0.0
+        #: Extra relative slip of (left, right) on top of the random slip: an injected fault.
+        self.slip_burst: tuple[float, float] = (0.0, 0.0)
+
+    def place(self, pose: PoseTuple) -> None:
+        """Move the robot (lifted and put down elsewhere); the encoders, and so odometry, do not notice."""
+        self._x, self._y, self._th = (float(c) for c in pose)
 
     # ------------------------------------------------------------------ inputs
 
@@ -138,8 +144,9 @@ class DifferentialDrive:
         v = (enc_l + enc_r) / 2.0
         w = (enc_r - enc_l) / WHEEL_SEPARATION_M
         self._ox, self._oy, self._oth = _integrate_arc(self._ox, self._oy, self._oth, v, w, h)
-        true_l = enc_l * (1.0 + self._slip_left)
-        true_r = enc_r * (1.0 + self._slip_right)
+        burst_l, burst_r = self.slip_burst
+        true_l = enc_l * (1.0 + self._slip_left + burst_l)
+        true_r = enc_r * (1.0 + self._slip_right + burst_r)
         tv = (true_l + true_r) / 2.0
         tw = (true_r - true_l) / WHEEL_SEPARATION_M
         self._x, self._y, self._th = _integrate_arc(self._x, self._y, self._th, tv, tw, h)

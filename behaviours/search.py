@@ -1,0 +1,163 @@
+"""Finding a lost line: back up to where it was last seen and sweep; drive on; or stop and fail.
+
+Why these moves: line following already drives straight on while the line is lost, which
+bridges a short gap in the tape. When that is not enough, the tape was left behind: a turn
+too sharp for the controller, a slip or a kidnap put the robot off it. So the search reverses
+(on odometry, holding the heading) to where the line was last seen, then turns in place,
+first towards the side the line was last seen on: the camera, ahead of the axle, sweeps an
+arc across the tape. If the line is lost again at the same place, what the search found
+leads nowhere (a long gap, a patch that was not recognised): the next search drives straight
+on past the place instead. If that finds nothing either, or the line is lost there a third
+time, the robot stops and the mission fails rather than wander off or shuttle for ever.
+"""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+
+from behaviours.base import Condition, MissionBehaviour
+from behaviours.motion import wrap_angle
+from missions.schema import LineSearch
+
+Status = py_trees.common.Status
+
+#: A sighting wider than this share of the image is the tape seen across, not along: not found.
+MAX_WIDTH_SHARE = 2.0 / 3.0
+#: The line counts as found within this share of the image width either side of the middle.
+CENTRE_SHARE = 0.25
+TOLERANCE_RAD = math.radians(2.0)
+#: A search starting this close to where the previous one found the line is a repeat ...
+REPEAT_RADIUS_M = 0.5
+#: ... the first repeat drives straight on past the place; the next one fails the mission.
+MAX_REPEATS = 2
+
+
+class LineLost(Condition):
+    """Holds when no frame has shown the line for ``after_s`` (and the robot is not on a patch)."""
+
+    def __init__(self, name: str, after_s: float) -> None:
+        super().__init__(name)
+        self.after_s = after_s
+        self._start = 0.0
+
+    def setup(self, **kwargs: object) -> None:
+        super().setup(**kwargs)
+        self._start = self.hal.now()  # a line never seen counts as lost since the run began
+
+    def check(self) -> bool:
+        state = self.state
+        if state.tracker.on_patch or state.pending is not None:
+            return False  # the tape is hidden under a patch; the delivery turn looks away on purpose
+        seen = state.line_seen.time if state.line_seen is not None else self._start
+        return self.hal.now() - seen >= self.after_s
+
+
+class SearchLine(MissionBehaviour):
+    """One search (see the module docstring); SUCCESS as soon as a frame shows the line ahead.
+
+    FAILURE, with the robot stopped and ``state.failure`` set, when the search finds nothing
+    or the line is lost at the same place for the third time.
+    """
+
+    moves = True
+
+    def __init__(self, name: str, cfg: LineSearch) -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self._legs: list[tuple[str, float]] = []
+        self._origin: tuple[float, float] = (0.0, 0.0)
+        self._heading = 0.0
+        self._found_at: tuple[float, float] | None = None  # odometry where the last search succeeded
+        self._repeats = 0
+
+    def setup(self, **kwargs: object) -> None:
+        super().setup(**kwargs)
+        self._found_at, self._repeats = None, 0
+
+    def initialise(self) -> None:
+        state = self.state
+        odo = self.hal.odometry()
+        if odo is None:
+            raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")
+        if self._found_at is not None and math.dist(self._found_at, (odo.x, odo.y)) < REPEAT_RADIUS_M:
+            self._repeats += 1
+        else:
+            self._repeats = 0
+        self._start_leg(odo.x, odo.y, odo.theta)
+        if self._repeats == 0:
+            self._legs = self._near_legs(odo.x, odo.y, odo.theta)
+        else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
+            self._legs = [("ahead", self.cfg.ahead_m)]
+        state.searching = self._legs[0][0] != "ahead"
+        state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
+        self.feedback_message = "searching for the line"
+
+    def _near_legs(self, x: float, y: float, heading: float) -> list[tuple[str, float]]:
+        """Back to the last sighting, then sweep, first to the side the line was on."""
+        back, side = 0.0, 1.0
+        seen = self.state.line_seen
+        if seen is not None:
+            if seen.odometry is not None:  # how far ahead of the sighting we are, along our heading
+                dx, dy = x - seen.odometry.x, y - seen.odometry.y
+                back = dx * math.cos(heading) + dy * math.sin(heading)
+            side = 1.0 if seen.position_px <= seen.image_width / 2.0 else -1.0  # left of centre: turn left
+        sweep = math.radians(self.cfg.sweep_deg)
+        return [("back", max(0.0, min(back, self.cfg.back_up_m))), ("turn", side * sweep), ("turn", -side * sweep),
+                ("turn", 0.0)]
+
+    def _start_leg(self, x: float, y: float, heading: float | None = None) -> None:
+        self._origin = (x, y)
+        if heading is not None:
+            self._heading = heading
+
+    def update(self) -> Status:
+        state = self.state
+        if self._repeats >= MAX_REPEATS:
+            return self._fail(f"line lost at the same place {MAX_REPEATS + 1} times")
+        line = state.line
+        odo = self.hal.odometry()
+        assert odo is not None
+        if state.new_frame and self._line_ahead():
+            self._found_at = (odo.x, odo.y)
+            state.event(self.hal.now(), "search_done", found=True)
+            return Status.SUCCESS
+        while self._legs:
+            kind, goal = self._legs[0]
+            if kind in ("back", "ahead"):
+                if math.dist(self._origin, (odo.x, odo.y)) < goal:
+                    steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
+                    self.hal.command(-self.cfg.speed if kind == "back" else self.cfg.speed, steer)
+                    return Status.RUNNING
+            else:
+                error = wrap_angle(self._heading + goal - odo.theta)
+                if abs(error) > TOLERANCE_RAD:
+                    rate = min(self.cfg.angular_speed, max(0.1, 2.5 * abs(error)))
+                    self.hal.command(0.0, math.copysign(rate, error))
+                    return Status.RUNNING
+            self._legs.pop(0)
+            self._start_leg(odo.x, odo.y)
+        if self._repeats:
+            return self._fail(f"line lost at the same place again and not found {self.cfg.ahead_m:g} m further on")
+        return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
+                          f"{self.cfg.sweep_deg:g} deg each way")
+
+    def _line_ahead(self) -> bool:
+        """The tape seen along the robot, near the middle of the image (at the edge it slips away again)."""
+        line, frame = self.state.line, self.state.frame
+        if line is None or not line.found or line.position_px is None or frame is None:
+            return False
+        width = frame.image.shape[1]
+        return line.width_px <= MAX_WIDTH_SHARE * width and abs(line.position_px - width / 2.0) <= CENTRE_SHARE * width
+
+    def _fail(self, reason: str) -> Status:
+        self.hal.stop()
+        self.state.failure = reason
+        self.state.event(self.hal.now(), "search_done", found=False, reason=reason)
+        return Status.FAILURE
+
+    def terminate(self, new_status: Status) -> None:
+        if self._state is not None:
+            self._state.searching = False
+        super().terminate(new_status)

@@ -1,0 +1,230 @@
+"""What every real robot backend shares: wall-clock ticks, a camera, and stopping safely.
+
+A subclass talks to its drive (``_connect``, ``_write_velocity``, ``_service``,
+``_release``); this class owns the rules:
+
+- ``now()`` is monotonic wall-clock time; ``advance(dt)`` waits for the next tick deadline and
+  services the device (heartbeat, odometry polling) while it waits;
+- our command watchdog (a thread) sends zero when the tree stops commanding;
+- a dropped link is reconnected with bounded back-off; the drive cannot be commanded
+  meanwhile, and the device's own timeout (OpenCR heartbeat, motor bus watchdog) has
+  stopped it; after ``give_up_s`` the run ends with a clear error;
+- ``close()`` always commands zero first, then releases torque, whatever went before,
+  and is not cut short by a second Ctrl-C or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import abc
+import signal
+import threading
+import time
+from contextlib import contextmanager
+from typing import Iterator
+
+from hal.base import Backend, Frame, Odometry
+from hal.capture import Capture
+from hal.watchdog import CommandWatchdog
+from missions.errors import BackendError, CommunicationError
+from missions.schema import Reconnect
+
+
+class RealRobot(Backend):
+    """A backend on real hardware (or an emulator of it); see the module docstring."""
+
+    #: Human name of the drive device, for messages ("OpenCR", "wheel motors").
+    device_name = "robot"
+
+    def __init__(self, camera: Capture, *, port: str, command_timeout_s: float, reconnect: Reconnect,
+                 service_period_s: float = 0.05) -> None:
+        self._t0 = time.monotonic()
+        self.camera = camera
+        self.camera.clock = self.now  # frames are stamped on this backend's clock
+        self.port = port
+        self.reconnect_policy = reconnect
+        self.service_period_s = service_period_s
+        self.watchdog = CommandWatchdog(command_timeout_s, self._watchdog_zero)
+        #: Times the link dropped, and reconnects that succeeded (diagnostics, telemetry).
+        self.link_drops = 0
+        self.reconnects = 0
+        self._odometry: Odometry | None = None
+        self._started = False
+        self._closed = False
+        self._deadline = 0.0
+        self._down_since: float | None = None
+        self._down_reason = ""
+        self._next_attempt = 0.0
+        self._delay = reconnect.first_delay_s
+        self._send_lock = threading.Lock()
+
+    # ------------------------------------------------------ subclass hooks
+
+    @abc.abstractmethod
+    def _connect(self) -> None:
+        """Open the link, identify and check the device, command zero, enable torque."""
+
+    @abc.abstractmethod
+    def _write_velocity(self, linear: float, angular: float) -> None:
+        """Write an already clamped body velocity to the drive."""
+
+    @abc.abstractmethod
+    def _service(self, now: float) -> None:
+        """Periodic device work between ticks (heartbeat, odometry poll); must be quick."""
+
+    @abc.abstractmethod
+    def _release(self) -> None:
+        """Command zero, optionally switch torque off, close the link. Best effort, never raises."""
+
+    @abc.abstractmethod
+    def _disconnect(self) -> None:
+        """Drop the link after a failure (no device traffic)."""
+
+    # ------------------------------------------------------------ lifecycle
+
+    def start(self) -> None:
+        """Camera first (nothing moves if it is missing), then the drive, then the watchdog."""
+        if self._started:
+            return
+        self._closed = False
+        try:
+            self.camera.start()
+            self._connect()
+            self._started = True
+            self.watchdog.kick(False)
+            self.watchdog.start()
+            self._deadline = self.now()
+        except BaseException:
+            self._started = True  # so close() releases whatever was acquired
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        with _signals_deferred():
+            self.watchdog.stop()
+            try:
+                self._release()
+            finally:
+                self._started = False
+                self.camera.close()
+
+    # ---------------------------------------------------------------- clock
+
+    def now(self) -> float:
+        """Monotonic wall-clock seconds since this backend was made."""
+        return time.monotonic() - self._t0
+
+    def advance(self, dt: float) -> None:
+        """Wait until the next tick deadline, servicing the device and the link meanwhile."""
+        if not self._started:
+            raise BackendError(f"{type(self).__name__}.advance() called before start() or after close()")
+        now = self.now()
+        self._deadline = max(self._deadline + dt, now)  # an overrun tick is not made up in a burst
+        while True:
+            self.camera.check()
+            self._keep_link(now)
+            remaining = self._deadline - self.now()
+            if remaining <= 0:
+                return
+            time.sleep(min(remaining, self.service_period_s / 2.0))
+            now = self.now()
+
+    def _keep_link(self, now: float) -> None:
+        if self._down_since is None:
+            try:
+                self._service(now)
+            except CommunicationError as exc:
+                self._link_lost(exc)
+            return
+        if now < self._next_attempt:
+            return
+        try:
+            self._connect()
+        except CommunicationError as exc:
+            self._down_reason = str(exc)
+            if now - self._down_since >= self.reconnect_policy.give_up_s:
+                raise BackendError(
+                    f"lost the {self.device_name} on {self.port} and could not reconnect for "
+                    f"{now - self._down_since:.1f} s: {self._down_reason}; check the USB cable and power"
+                ) from None
+            self._delay = min(self._delay * 2.0, self.reconnect_policy.max_delay_s)
+            self._next_attempt = now + self._delay
+            return
+        self._down_since = None
+        self.reconnects += 1
+
+    def _link_lost(self, exc: BaseException) -> None:
+        if self._down_since is not None:
+            return
+        self.link_drops += 1
+        self._down_since = self.now()
+        self._down_reason = str(exc)
+        self._delay = self.reconnect_policy.first_delay_s
+        self._next_attempt = self._down_since + self._delay
+        self._disconnect()
+
+    @property
+    def link_up(self) -> bool:
+        return self._started and self._down_since is None
+
+    # ---------------------------------------------------------------- drive
+
+    def _send(self, linear: float, angular: float) -> None:
+        if not self._started:
+            return
+        self.watchdog.kick(linear != 0.0 or angular != 0.0)
+        if self._down_since is not None:
+            return  # stopped by the device's own timeout; the next command after reconnecting applies
+        with self._send_lock:
+            try:
+                self._write_velocity(linear, angular)
+            except CommunicationError as exc:
+                self._link_lost(exc)
+
+    def _watchdog_zero(self) -> None:
+        """Called from the watchdog thread: the tree went quiet while the wheels turn."""
+        if self._down_since is not None or not self._started:
+            return
+        with self._send_lock:
+            self._write_velocity(0.0, 0.0)
+        self.last_command = (0.0, 0.0)
+
+    # --------------------------------------------------------------- sensors
+
+    def latest_frame(self) -> Frame | None:
+        return self.camera.latest()
+
+    def odometry(self) -> Odometry | None:
+        return self._odometry
+
+
+@contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM while the robot is being stopped, then deliver them.
+
+    A second Ctrl-C must not abort the zero command half-way. Only the main thread may
+    change handlers; elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def hold(signum: int, frame: object) -> None:
+        pending.append(signum)
+
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            saved[sig] = signal.signal(sig, hold)
+        except (ValueError, OSError):
+            pass
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        if pending:
+            signal.raise_signal(pending[0])

@@ -1,0 +1,202 @@
+"""`mission calibrate`: learn a mission's colours from one lap and write its calibration file.
+
+The lap is driven with the mission's own line following and patch crossing (on the backend
+the CLI hands in: the robot, or the simulator with --sim), or read from a recording (a video
+file or a folder of images). Labels come from the map (:mod:`perception.calibration`);
+the file (:mod:`missions.calibration_file`) records the date, the source and the accuracy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import py_trees
+
+from behaviours.conditions import CameraStale, OnPatch
+from behaviours.motion import CrossPatch, FollowLine, Halt
+from behaviours.record_lap import RecordLap
+from behaviours.state import PatchTracker
+from hal.base import Backend
+from missions.calibration_file import calibration_data, write_calibration
+from missions.compiler import CompiledMission, new_state
+from missions.errors import CalibrationError, MissionError
+from missions.loader import LoadedMission
+from missions.runner import RunResult, run_mission
+from missions.schema import CalibratedColours, Lighting
+from perception.calibration import Calibration, LapFrame, LapMismatch, calibrate_lap
+from perception.lap import LapReader
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm")
+#: The lap gives up after this long when the mission sets no stop_when.time_s.
+DEFAULT_LAP_LIMIT_S = 600.0
+
+
+@dataclass(frozen=True)
+class CalibrateResult:
+    calibration: Calibration
+    path: Path
+    data: dict[str, Any]
+    referenced: bool  # does the mission already use this file?
+    reference: str  # the file as the mission would name it
+
+
+# ------------------------------------------------------------------------ the lap
+
+
+def lap_tree(mission: LoadedMission) -> CompiledMission:
+    """Record frames while following the line and crossing patches, until the lap is complete."""
+    spec = mission.spec
+    record = RecordLap("Record lap", spec.perception.line, spec.perception.colour, mission.n_offices,
+                       max_time_s=spec.stop_when.time_s or DEFAULT_LAP_LIMIT_S)
+    guard = py_trees.composites.Sequence("Stale camera guard", memory=False, children=[
+        CameraStale("Camera stale?", spec.safety.stale_frame_s), Halt("Wait for camera")])
+    cross = py_trees.composites.Sequence("Cross patch", memory=True, children=[
+        OnPatch("On patch?"), CrossPatch("Drive across", spec.crossing)])
+    drive = py_trees.composites.Selector("Drive", memory=False, children=[
+        guard, cross, FollowLine("Follow line", spec.line_following)])
+    root = py_trees.composites.Sequence("Calibration lap", memory=False, children=[record, drive])
+    return CompiledMission(mission, root)
+
+
+def drive_lap(mission: LoadedMission, backend: Backend) -> tuple[list[LapFrame], RunResult]:
+    """Drive one lap on ``backend`` (the robot stops at the end whatever happens)."""
+    compiled = lap_tree(mission)
+    state = dataclasses.replace(new_state(mission), targets=())
+    pd = mission.spec.patch_detection
+    state.tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
+    result = run_mission(compiled, backend, state=state)
+    record = compiled.root.children[0]
+    assert isinstance(record, RecordLap)
+    if result.outcome == "interrupted":
+        raise KeyboardInterrupt
+    if result.outcome != "completed":
+        raise CalibrationError(f"the calibration lap failed: {result.reason}")
+    return record.reader.frames, result
+
+
+def read_recording(mission: LoadedMission, path: Path) -> list[LapFrame]:
+    """Frames of a recorded lap (a video file, or a folder of images at the camera's rate)."""
+    spec = mission.spec
+    reader = LapReader(spec.perception.line, spec.perception.colour)
+    pd = spec.patch_detection
+    tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
+    for stamp, image in _images(path, spec.robot.camera.fps):
+        tracker.observe(reader.read(image, stamp, on_patch=tracker.on_patch))
+    if not reader.frames:
+        raise CalibrationError(f"{path}: no frame showed the floor and the tape; expected a recording of one lap")
+    return reader.frames
+
+
+def _images(path: Path, fps: float):  # -> Iterator[tuple[float, np.ndarray]]
+    if path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not files:
+            raise CalibrationError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)}) in the folder")
+        for i, file in enumerate(files):
+            image = cv2.imread(str(file), cv2.IMREAD_COLOR)
+            if image is None:
+                raise CalibrationError(f"{file}: not a readable image")
+            yield i / fps, cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        return
+    if not path.is_file():
+        raise CalibrationError(f"{path}: no such file or folder; expected a video of one lap or a folder of images")
+    capture = cv2.VideoCapture(str(path))
+    try:
+        if not capture.isOpened():
+            raise CalibrationError(f"{path}: OpenCV cannot read this video")
+        rate = capture.get(cv2.CAP_PROP_FPS) or fps
+        i = 0
+        while True:
+            ok, image = capture.read()
+            if not ok:
+                break
+            yield i / rate, cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+            i += 1
+        if i == 0:
+            raise CalibrationError(f"{path}: the video has no frames OpenCV can decode")
+    finally:
+        capture.release()
+
+
+# ------------------------------------------------------------------------ the fit
+
+
+def fit(mission: LoadedMission, frames: list[LapFrame]) -> Calibration:
+    """Learn the colours; a lap that does not match the map is a CalibrationError naming the patches."""
+    spec = mission.spec
+    try:
+        return calibrate_lap(frames, list(mission.colours), mission.start_before,
+                             readings=spec.double_check.readings, enter_frames=spec.patch_detection.enter_frames)
+    except LapMismatch as exc:
+        raise CalibrationError("the lap does not match the map: " + "; ".join(exc.problems)) from None
+
+
+def default_output(mission: LoadedMission) -> Path:
+    """The file the mission references, else calibration/<mission name>.yaml next to it."""
+    colours = mission.spec.colours
+    if isinstance(colours, CalibratedColours):
+        return Path(colours.calibration_path)
+    return mission.base_dir / "calibration" / f"{mission.path.stem}.yaml"
+
+
+def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: Path | None = None) -> CalibrateResult:
+    """Write the calibration file (date, source, accuracy) where the mission can find it."""
+    path = Path(out) if out is not None else default_output(mission)
+    created = time.strftime("%Y-%m-%dT%H:%M:%S")
+    data = calibration_data(cal, created=created, source=source, offices=list(mission.colours))
+    colours = mission.spec.colours
+    referenced = isinstance(colours, CalibratedColours) and Path(colours.calibration_path).resolve() == path.resolve()
+    try:
+        reference = str(path.resolve().relative_to(mission.base_dir.resolve()))
+    except ValueError:
+        reference = str(path.resolve())
+    try:
+        write_calibration(path, data, mission_file=str(mission.path), reference=reference)
+    except OSError as exc:
+        raise MissionError(f"cannot write the calibration file ({exc.strerror or exc})", where=str(path)) from None
+    return CalibrateResult(cal, path, data, referenced, reference)
+
+
+def describe_lighting(lighting: Lighting) -> str:
+    """One phrase for the simulated light (the calibration file records it)."""
+    text = lighting.preset or "neutral"
+    if lighting.gain != 1.0 or list(lighting.cast) != [1.0, 1.0, 1.0]:
+        text += f" x gain {lighting.gain:g}, cast {list(lighting.cast)}"
+    if lighting.changes:
+        text += f", then {len(lighting.changes)} change{'s' if len(lighting.changes) > 1 else ''}"
+    return text
+
+
+def report(result: CalibrateResult) -> list[str]:
+    """What the user reads: the match, per-colour accuracy, the model and where it went."""
+    cal, data = result.calibration, result.data
+    det, acc = cal.detection, cal.accuracy
+    lines = [f"calibrated {len(cal.episodes)} patches; the lap matches the map (first patch: office {cal.first_office})"]
+    lines += [f"note: {n}" for n in cal.notes]
+    lines.append(f"  {'colour':<8} {'patches':>7} {'frames right':>13} {'double-checks right':>20}  normalised mean")
+    for name, c in data["classes"].items():
+        per = acc["per_colour"][name]
+        lines.append(f"  {name:<8} {per['patches']:>7} {_pct(per['frames_right']):>13} "
+                     f"{_pct(per['double_checks_right']):>20}  {c['mean']}")
+    if acc.get("labels_match_truth"):
+        lines.append(f"  labels agree with the simulator's truth for {acc['labels_match_truth']} patches")
+    lines.append(f"  reject gate {data['gate']:g} sd, margin {data['margin']:g} sd; floor and tape read as a colour "
+                 f"on {det['background_read_as_colour']} of {det['background_frames']} frames; "
+                 f"wrong-colour frames on patches (edges included): {det['wrong_colour_frames']}")
+    lines.append("  measurement model p(z | x):")
+    for name, row in cal.measurement.items():
+        lines.append("    " + f"{name:<7} " + "  ".join(f"{z} {p:.3f}" for z, p in row.items()))
+    lines.append(f"wrote {result.path}")
+    if not result.referenced:
+        lines.append("to use it, set in the mission:  colours: {method: calibrated, file: "
+                     f"{result.reference}}}  and  localization.measurement_model: calibration")
+    return lines
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.1f}%"

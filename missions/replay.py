@@ -1,0 +1,274 @@
+"""Replay a logged run's perception and localization, with its own or another mission's models.
+
+The robot's motion is what it was: the replay walks the logged ticks and, at every new
+camera frame, classifies the colour again, debounces patches, takes the double-check
+majority and steps the Bayes filter, exactly as the behaviours do (and, mid-delivery, skips
+patch tracking like ``Perceive``). So replaying a log with the mission that made it gives
+the logged readings and beliefs back, and replaying it with other models shows what they
+would have believed and where they would have delivered.
+
+Two sources: the logged colour readings (every frame's band mean and the floor colour the
+classifier tracked), or the logged camera frames themselves (perception from pixels: line
+and colour band; needs ``log.frames_hz`` at least the tick rate to see every frame).
+"""
+
+from __future__ import annotations
+
+import base64
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from behaviours.state import PatchTracker
+from localization.bayes import CONTROLS
+from missions.compiler import new_state
+from missions.errors import RunLogError, UsageError
+from missions.loader import LoadedMission, load_mission, load_mission_text
+from missions.telemetry import channels as ch
+from missions.telemetry.reader import LoggedRun, read_log
+from perception.colour import NOTHING, make_classifier, read_colour, read_floor
+from perception.line import detect_line
+
+LOCALIZED = 0.9
+#: "auto" replays from frames when they cover at least this share of the frames the robot used.
+FRAMES_ENOUGH = 0.9
+
+
+@dataclass
+class PatchReading:
+    """One Bayes update: when, what was read, what the filter then believed."""
+
+    index: int
+    t: float
+    reading: str
+    office: int
+    probability: float
+    true_office: int | None
+    delivers: bool = False
+
+
+@dataclass
+class ReplayResult:
+    run: Path
+    mission: str
+    models: str  # where the models came from
+    source: str  # readings | frames
+    frame_coverage: float
+    labels: tuple[str, ...]
+    colours: tuple[str, ...]
+    targets: tuple[int, ...]
+    logged: list[PatchReading] = field(default_factory=list)
+    replayed: list[PatchReading] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "run": str(self.run), "mission": self.mission, "models": self.models, "source": self.source,
+            "frame_coverage": round(self.frame_coverage, 3),
+            "logged": _outcome(self.logged, self.colours, self.targets),
+            "replay": _outcome(self.replayed, self.colours, self.targets),
+            "patches": {"logged": [_row(u) for u in self.logged], "replay": [_row(u) for u in self.replayed]},
+        }
+
+    def text(self) -> str:
+        lab = self.labels
+        lines = [f"replay of {self.run} ({self.mission}) with the models of {self.models}, from the logged {self.source}"
+                 + (f" ({self.frame_coverage:.0%} of the robot's frames)" if self.source == "frames" else "")]
+        lines.append(f"{'#':>3} {'time s':>7} {'true':>5}   {'logged: read -> office (p)':<32} {'replay: read -> office (p)'}")
+        for i, (a, b) in enumerate(pair_by_time(self.logged, self.replayed), start=1):
+            ref = a or b
+            assert ref is not None
+            truth = "" if ref.true_office is None else lab[ref.true_office]
+            lines.append(f"{i:>3} {ref.t:>7.1f} {truth:>5}   {_cell(a, lab):<32} {_cell(b, lab)}".rstrip())
+        simulated = any(u.true_office is not None for u in self.logged + self.replayed)
+        for name, ups in (("logged", self.logged), ("replay", self.replayed)):
+            o = _outcome(ups, self.colours, self.targets)
+            parts = [f"{o['readings']} readings"]
+            if o["correct_readings"] is not None:
+                parts.append(f"{o['correct_readings']} of the true colour")
+            loc = o["offices_to_localize"]
+            if simulated:
+                parts.append(f"localized after {loc} patches" if loc is not None else "never localized")
+            verb = "delivered" if name == "logged" else "would deliver"
+            parts.append(f"{verb} to {', '.join(lab[d] for d in o['deliveries']) or 'none'}")
+            if o["false_deliveries"] is not None:
+                parts.append(f"{o['false_deliveries']} false")
+            lines.append(f"{name}: " + "; ".join(parts))
+        return "\n".join(lines)
+
+
+def pair_by_time(a: list[PatchReading], b: list[PatchReading], window_s: float = 1.5
+                 ) -> list[tuple[PatchReading | None, PatchReading | None]]:
+    """Rows of a side-by-side table: readings less than ``window_s`` apart are the same patch."""
+    rows: list[tuple[PatchReading | None, PatchReading | None]] = []
+    i = j = 0
+    while i < len(a) or j < len(b):
+        if i < len(a) and j < len(b) and abs(a[i].t - b[j].t) < window_s:
+            rows.append((a[i], b[j]))
+            i, j = i + 1, j + 1
+        elif j >= len(b) or (i < len(a) and a[i].t < b[j].t):
+            rows.append((a[i], None))
+            i += 1
+        else:
+            rows.append((None, b[j]))
+            j += 1
+    return rows
+
+
+def _cell(u: PatchReading | None, labels: tuple[str, ...]) -> str:
+    if u is None:
+        return "-"
+    mark = "  deliver" if u.delivers else ""
+    return f"{u.reading} -> {labels[u.office]} ({u.probability:.2f}){mark}"
+
+
+def _row(u: PatchReading) -> dict[str, Any]:
+    return {"t": u.t, "reading": u.reading, "office": u.office, "probability": round(u.probability, 4),
+            "true_office": u.true_office, "delivers": u.delivers}
+
+
+def _outcome(updates: list[PatchReading], colours: tuple[str, ...], targets: tuple[int, ...]) -> dict[str, Any]:
+    known = [u for u in updates if u.true_office is not None]
+    localized = next((u.index for u in updates if u.true_office is not None and u.office == u.true_office
+                      and u.probability >= LOCALIZED), None)
+    deliveries = [u for u in updates if u.delivers]
+    return {
+        "readings": len(updates),
+        "correct_readings": sum(u.reading == colours[u.true_office] for u in known) if known else None,
+        "offices_to_localize": localized,
+        "deliveries": [u.office for u in deliveries],
+        "false_deliveries": sum(u.true_office != u.office or u.true_office not in targets for u in deliveries)
+        if known else None,
+    }
+
+
+# ---------------------------------------------------------------------- replay
+
+
+def replay_run(run: str | Path, models: str | Path | None = None, *, source: str = "auto") -> ReplayResult:
+    """Replay the log ``run`` with the models of mission file ``models`` (default: the logged mission)."""
+    log = read_log(run)
+    start = log.start
+    if models is None:
+        mission = load_mission_text(start["mission_yaml"], f"{log.path}:/run/start.mission_yaml",
+                                    base_path=Path(start["mission_file"]))
+        models_from = f"the logged mission ({start['mission_file']})"
+    else:
+        mission = load_mission(models)
+        models_from = str(models)
+    if tuple(mission.colours) != tuple(start["colours"]):
+        raise UsageError(f"{models_from}: its map ({' '.join(mission.colours)}) is not the logged run's "
+                         f"({' '.join(start['colours'])}); replay needs the same offices")
+    return replay_log(log, mission, models_from, source=source)
+
+
+def replay_log(log: LoggedRun, mission: LoadedMission, models_from: str, *, source: str = "auto") -> ReplayResult:
+    ticks = log.messages(ch.PERCEPTION)
+    poses = log.messages(ch.POSE)
+    frames = {m["seq"]: m for m in log.messages(ch.CAMERA)}
+    used = [p["frame_seq"] for p in ticks if p["new_frame"]]
+    coverage = sum(seq in frames for seq in used) / len(used) if used else 0.0
+    if source == "auto":
+        source = "frames" if coverage >= FRAMES_ENOUGH else "readings"
+    if source not in ("frames", "readings"):
+        raise UsageError(f"--replay-from: expected auto, frames or readings, got {source!r}")
+    if source == "frames" and not frames:
+        raise RunLogError(f"{log.path}: the log has no camera frames; replay from the readings, or log frames "
+                          "(mission log.frames_hz) in the next run")
+    start = log.start
+    result = ReplayResult(log.path, start["mission"], models_from, source, coverage, tuple(start["labels"]),
+                          tuple(start["colours"]), tuple(start["targets"]))
+    result.logged = _logged_updates(log)
+    result.replayed = _Replayer(mission, frames if source == "frames" else None).run(ticks, poses)
+    return result
+
+
+def _logged_updates(log: LoggedRun) -> list[PatchReading]:
+    out = []
+    for i, e in enumerate(log.events("bayes_update"), start=1):
+        d = e["data"]
+        out.append(PatchReading(i, e["t"], d["reading"], d["office"], d["probability"], d.get("true_office")))
+    for e in log.events("delivery_started"):
+        match = [u for u in out if abs(u.t - e["t"]) < 1e-6 and u.office == e["data"]["office"]]
+        if match:
+            match[-1].delivers = True
+    return out
+
+
+class _Replayer:
+    """The perception-to-Bayes part of the mission tree, tick by tick over a log."""
+
+    def __init__(self, mission: LoadedMission, frames: dict[int, dict[str, Any]] | None) -> None:
+        spec = mission.spec
+        self.spec = spec
+        self.frames = frames
+        self.classifier = make_classifier(spec.colours)
+        self.filter = new_state(mission).filter
+        pd = spec.patch_detection
+        self.tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
+        self.remaining = list(mission.targets)
+        self.updates: list[PatchReading] = []
+
+    def run(self, ticks: list[dict[str, Any]], poses: list[dict[str, Any]]) -> list[PatchReading]:
+        delivering_before = False  # the logged state before this tick (Perceive sees that)
+        floor_before: list[float] | None = None
+        check: tuple[float, Counter[str]] | None = None  # double-check start time and votes
+        tracks_floor = hasattr(self.classifier, "floor_seen") and getattr(self.spec.colours, "track_floor", False)
+        for i, tick in enumerate(ticks):
+            t = tick["t"]
+            colour = None
+            if tick["new_frame"]:
+                if self.frames is None:
+                    if tracks_floor and floor_before is not None:
+                        self.classifier.floor_seen = np.array(floor_before, dtype=float)
+                    colour = self._classify_reading(tick)
+                else:
+                    colour = self._classify_frame(tick)
+            if colour is not None and not delivering_before:
+                self.tracker.observe(colour)
+            if colour is not None and check is None and self.tracker.unhandled and not delivering_before:
+                check = (t, Counter())
+            if check is not None and colour is not None and t - check[0] >= self.spec.double_check.duration_s - 1e-9:
+                check[1][colour] += 1
+                if sum(check[1].values()) >= self.spec.double_check.readings:
+                    self._update(check[1].most_common(1)[0][0], t, poses[i] if i < len(poses) else {})
+                    check = None
+            delivering_before = bool(tick.get("delivering"))
+            if tick.get("floor_seen") is not None:
+                floor_before = tick["floor_seen"]
+        return self.updates
+
+    def _classify_reading(self, tick: dict[str, Any]) -> str | None:
+        if tick.get("rgb") is None:
+            return None
+        return self.classifier.classify_detail(np.array(tick["rgb"], dtype=float)).colour
+
+    def _classify_frame(self, tick: dict[str, Any]) -> str | None:
+        assert self.frames is not None
+        frame = self.frames.get(tick["frame_seq"])
+        if frame is None:
+            return None  # not logged: as if no new frame came
+        data = np.frombuffer(base64.b64decode(frame["data"]), np.uint8)
+        image = cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        perception = self.spec.perception
+        colour = self.classifier.classify_detail(read_colour(image, perception.colour)).colour
+        if colour == NOTHING and not self.tracker.on_patch and detect_line(image, perception.line).found:
+            self.classifier.observe_floor(read_floor(image, perception.colour))
+        return colour
+
+    def _update(self, colour: str, t: float, pose: dict[str, Any]) -> None:
+        self.tracker.mark_handled()
+        if colour == NOTHING:
+            return
+        loc = self.spec.localization
+        estimate = self.filter.step(CONTROLS[loc.control], colour)
+        truth = (pose.get("true") or {}).get("office_under_camera")
+        update = PatchReading(len(self.updates) + 1, t, colour, estimate.office, estimate.probability, truth)
+        self.updates.append(update)
+        if (estimate.office in self.remaining and estimate.probability >= loc.deliver_confidence
+                and len(self.updates) >= loc.min_updates):
+            update.delivers = True
+            self.remaining.remove(estimate.office)

@@ -1,0 +1,327 @@
+"""Views of a compiled mission tree: unicode text, Graphviz dot, SVG, BehaviorTree.CPP XML.
+
+The SVG is laid out here (a tidy top-down tree), so no Graphviz binary is needed. The XML
+is BehaviorTree.CPP v4 (``BTCPP_format="4"``) with a ``TreeNodesModel``, so Groot2 opens it:
+py_trees composites map onto BT.CPP's built-in controls (a sequence without memory is BT.CPP's
+``ReactiveSequence``, with memory its ``Sequence``; selectors likewise ``ReactiveFallback`` /
+``Fallback``); each leaf is its class, its configuration the node's input ports.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+from xml.sax.saxutils import escape, quoteattr
+
+import py_trees
+from pydantic import BaseModel
+
+from behaviours.base import Condition
+
+Behaviour = py_trees.behaviour.Behaviour
+#: Attributes every py_trees behaviour has; the rest of a leaf's public attributes are its configuration.
+_BASE_ATTRS = frozenset(vars(py_trees.behaviours.Success("x"))) | {"current_child", "memory", "policy"}
+
+
+@dataclass
+class TreeNode:
+    """One node of the tree, depth-first order (root first); ``id`` is the index in that order."""
+
+    id: int
+    name: str
+    kind: str  # Sequence | Selector | Parallel | Decorator | Condition | Action
+    memory: bool
+    parent: int | None
+    depth: int
+    behaviour: Behaviour
+    children: list[int] = field(default_factory=list)
+
+    @property
+    def btcpp(self) -> str:
+        """The BehaviorTree.CPP node ID this node exports as."""
+        if self.kind == "Sequence":
+            return "Sequence" if self.memory else "ReactiveSequence"
+        if self.kind == "Selector":
+            return "Fallback" if self.memory else "ReactiveFallback"
+        if self.kind == "Parallel":
+            return "Parallel"
+        if self.kind == "Decorator" and isinstance(self.behaviour, py_trees.decorators.Inverter):
+            return "Inverter"
+        return type(self.behaviour).__name__
+
+
+def _kind(b: Behaviour) -> str:
+    if isinstance(b, py_trees.composites.Sequence):
+        return "Sequence"
+    if isinstance(b, py_trees.composites.Selector):
+        return "Selector"
+    if isinstance(b, py_trees.composites.Parallel):
+        return "Parallel"
+    if isinstance(b, py_trees.decorators.Decorator):
+        return "Decorator"
+    if isinstance(b, Condition):
+        return "Condition"
+    return "Action"
+
+
+def flatten(root: Behaviour) -> list[TreeNode]:
+    """The tree as a list, depth-first, root first."""
+    nodes: list[TreeNode] = []
+
+    def visit(b: Behaviour, parent: int | None, depth: int) -> None:
+        node = TreeNode(len(nodes), b.name, _kind(b), bool(getattr(b, "memory", False)), parent, depth, b)
+        nodes.append(node)
+        if parent is not None:
+            nodes[parent].children.append(node.id)
+        for child in b.children:
+            visit(child, node.id, depth + 1)
+
+    visit(root, None, 0)
+    return nodes
+
+
+# ------------------------------------------------------------------- text, dot
+
+
+def unicode_text(root: Behaviour) -> str:
+    """The tree as ``mission show`` prints it (py_trees' unicode renderer)."""
+    return py_trees.display.unicode_tree(root)
+
+
+def to_dot(root: Behaviour) -> str:
+    """Graphviz dot text (py_trees' renderer: boxes for sequences, octagons for selectors)."""
+    return py_trees.display.dot_tree(root, with_qualified_names=False).to_string()
+
+
+# ------------------------------------------------------------------------- svg
+
+_FONT = 12.0
+_CHAR_W = 7.0  # average advance of a 12 px sans-serif character, for box widths
+_BOX_H = 40.0
+_GAP_X = 14.0
+_GAP_Y = 46.0
+_MARGIN = 16.0
+_STYLE = {  # fill, stroke
+    "Sequence": ("#fde2c4", "#c46f12"),
+    "Selector": ("#cfe6fb", "#2c6eb5"),
+    "Parallel": ("#e5d7f7", "#6b3fb0"),
+    "Decorator": ("#e6e6e6", "#666666"),
+    "Condition": ("#d9f2d9", "#2e8b3c"),
+    "Action": ("#ffffff", "#3a4a5c"),
+}
+_SYMBOL = {"Sequence": "\u2192", "Selector": "?", "Parallel": "\u21c9", "Decorator": "\u25c7"}
+
+
+def _box_width(node: TreeNode) -> float:
+    return max(len(node.name), len(node.btcpp) * 0.85) * _CHAR_W + 24.0
+
+
+def to_svg(root: Behaviour) -> str:
+    """A standalone SVG of the tree, top-down, coloured by node kind."""
+    nodes = flatten(root)
+    widths = [_box_width(n) for n in nodes]
+    span: dict[int, float] = {}
+
+    def measure(i: int) -> float:
+        kids = nodes[i].children
+        inner = sum(measure(k) for k in kids) + _GAP_X * max(0, len(kids) - 1)
+        span[i] = max(widths[i], inner)
+        return span[i]
+
+    measure(0)
+    x_centre: dict[int, float] = {}
+
+    def place(i: int, left: float) -> None:
+        kids = nodes[i].children
+        inner = sum(span[k] for k in kids) + _GAP_X * max(0, len(kids) - 1)
+        x = left + (span[i] - inner) / 2.0
+        for k in kids:
+            place(k, x)
+            x += span[k] + _GAP_X
+        x_centre[i] = (x_centre[kids[0]] + x_centre[kids[-1]]) / 2.0 if kids else left + span[i] / 2.0
+
+    place(0, _MARGIN)
+    depth = max(n.depth for n in nodes)
+    width = span[0] + 2 * _MARGIN
+    height = (depth + 1) * _BOX_H + depth * _GAP_Y + 2 * _MARGIN + 22.0
+
+    def top(n: TreeNode) -> float:
+        return _MARGIN + n.depth * (_BOX_H + _GAP_Y)
+
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
+           f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif">',
+           f"<title>{escape(nodes[0].name)}</title>",
+           f'<rect width="{width:.0f}" height="{height:.0f}" fill="white"/>']
+    for n in nodes[1:]:
+        assert n.parent is not None
+        p = nodes[n.parent]
+        x0, y0 = x_centre[p.id], top(p) + _BOX_H
+        x1, y1 = x_centre[n.id], top(n)
+        ym = y0 + _GAP_Y / 2.0
+        out.append(f'<path d="M{x0:.1f},{y0:.1f} V{ym:.1f} H{x1:.1f} V{y1:.1f}" fill="none" stroke="#888" stroke-width="1.2"/>')
+    for n in nodes:
+        fill, stroke = _STYLE[n.kind]
+        w = widths[n.id]
+        x, y = x_centre[n.id] - w / 2.0, top(n)
+        radius = 14.0 if n.kind == "Condition" else 4.0
+        dash = ' stroke-dasharray="5,3"' if n.kind in ("Sequence", "Selector") and not n.memory else ""
+        out.append(f'<rect x="{x:.1f}" y="{y:.1f}" width="{w:.1f}" height="{_BOX_H:.0f}" rx="{radius}" '
+                   f'fill="{fill}" stroke="{stroke}" stroke-width="1.5"{dash}/>')
+        kind = f"{_SYMBOL.get(n.kind, '')} {n.btcpp}".strip()
+        out.append(f'<text x="{x_centre[n.id]:.1f}" y="{y + 14:.1f}" font-size="{_FONT * 0.8:.1f}" fill="{stroke}" '
+                   f'text-anchor="middle">{escape(kind)}</text>')
+        out.append(f'<text x="{x_centre[n.id]:.1f}" y="{y + 31:.1f}" font-size="{_FONT:.0f}" fill="#111" '
+                   f'text-anchor="middle">{escape(n.name)}</text>')
+    legend_y = height - _MARGIN
+    out.append(f'<text x="{_MARGIN:.0f}" y="{legend_y:.0f}" font-size="10" fill="#555">'
+               "dashed: re-checked from the first child every tick (reactive); solid: resumes the running child "
+               "(memory); green: condition; white: action</text>")
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
+# ------------------------------------------------------------------ BT.CPP xml
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    value: str
+    type: str
+    description: str
+
+
+def _inline(value: Any) -> str:
+    """Flow-style text of a mapping or list; a top-level mapping gets no braces, because
+    BT.CPP reads a whole port value in braces as a blackboard entry."""
+    def text(v: Any) -> str:
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k}: {text(x)}" for k, x in v.items()) + "}"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(text(x) for x in v) + "]"
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        return "null" if v is None else str(v)
+
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {text(x)}" for k, x in value.items())
+    return text(value)
+
+
+def _scalar(value: Any) -> tuple[str, str] | None:
+    """(text, BT.CPP type) of a plain configuration value, or None if it is not one."""
+    if isinstance(value, bool):
+        return ("true" if value else "false"), "bool"
+    if isinstance(value, int):
+        return str(value), "int"
+    if isinstance(value, float):
+        return repr(value), "double"
+    if isinstance(value, str):
+        return value, "std::string"
+    if isinstance(value, enum.Enum):
+        return str(value.name), "std::string"
+    if isinstance(value, (list, tuple, dict)):
+        plain = json.loads(json.dumps(value, default=lambda o: o.model_dump(mode="json")))
+        return _inline(plain), "std::string"
+    return None
+
+
+def _config_ports(prefix: str, value: Any, description: str) -> list[Port]:
+    """Ports for one configuration value; a pydantic section becomes one port per field."""
+    if value is None:
+        return []
+    if isinstance(value, BaseModel):
+        out: list[Port] = []
+        for name, info in type(value).model_fields.items():
+            out += _config_ports(f"{prefix}_{name}" if prefix else name, getattr(value, name), info.description or "")
+        return out
+    converted = _scalar(value)
+    return [] if converted is None else [Port(prefix, *converted, description)]
+
+
+def ports(behaviour: Behaviour) -> list[Port]:
+    """A leaf's configuration as BT.CPP input ports.
+
+    Public attributes set in ``__init__`` are the configuration. A pydantic section is spread
+    into one port per field, named after the attribute (``line_cfg`` -> ``line_method``; the
+    section called ``cfg`` adds no prefix) and described by the mission schema.
+    """
+    out: list[Port] = []
+    for attr, value in vars(behaviour).items():
+        if attr.startswith("_") or attr in _BASE_ATTRS:
+            continue
+        prefix = "" if attr == "cfg" else re.sub(r"_(cfg|spec)$", "", attr)
+        out += _config_ports(prefix, value, "")
+    return out
+
+
+def tree_id(name: str) -> str:
+    """A BehaviorTree ID from a mission name: 'Lab mail round' -> 'LabMailRound'."""
+    words = re.findall(r"[A-Za-z0-9]+", name)
+    ident = "".join(w[:1].upper() + w[1:] for w in words) or "Mission"
+    return ident if ident[0].isalpha() else f"Mission{ident}"
+
+
+_BUILTIN = {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "Parallel", "Inverter"}
+
+
+def to_btcpp_xml(root: Behaviour, source: str = "") -> str:
+    """BehaviorTree.CPP v4 XML of the tree, with the TreeNodesModel Groot2 needs."""
+    nodes = flatten(root)
+    main = tree_id(nodes[0].name)
+    models: dict[str, tuple[str, dict[str, Port]]] = {}  # ID -> (Action|Condition|Decorator, ports)
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>']
+    if source:
+        lines.append(f"<!-- {escape(source).replace('--', '- -')} -->")
+    lines += [f'<root BTCPP_format="4" main_tree_to_execute="{main}">', f'  <BehaviorTree ID="{main}">']
+
+    def attrs(n: TreeNode) -> str:
+        parts = [f"name={quoteattr(n.name)}"]
+        if n.kind == "Parallel":
+            parts += _parallel_ports(n)
+        elif n.btcpp not in _BUILTIN:
+            node_ports = ports(n.behaviour)
+            kind = "Condition" if n.kind == "Condition" else ("Decorator" if n.kind == "Decorator" else "Action")
+            known = models.setdefault(n.btcpp, (kind, {}))[1]
+            for port in node_ports:
+                known.setdefault(port.name, port)
+                parts.append(f"{port.name}={quoteattr(port.value)}")
+        return " ".join(parts)
+
+    def emit(i: int, indent: int) -> None:
+        n = nodes[i]
+        pad = "  " * indent
+        if n.children:
+            lines.append(f"{pad}<{n.btcpp} {attrs(n)}>")
+            for k in n.children:
+                emit(k, indent + 1)
+            lines.append(f"{pad}</{n.btcpp}>")
+        else:
+            lines.append(f"{pad}<{n.btcpp} {attrs(n)}/>")
+
+    emit(0, 2)
+    lines += ["  </BehaviorTree>", "  <TreeNodesModel>"]
+    for node_id, (kind, node_ports) in models.items():
+        if not node_ports:
+            lines.append(f'    <{kind} ID="{node_id}"/>')
+            continue
+        lines.append(f'    <{kind} ID="{node_id}">')
+        for port in node_ports.values():
+            lines.append(f'      <input_port name="{port.name}" type="{escape(port.type)}">{escape(port.description)}</input_port>')
+        lines.append(f"    </{kind}>")
+    lines += ["  </TreeNodesModel>", "</root>"]
+    return "\n".join(lines) + "\n"
+
+
+def _parallel_ports(n: TreeNode) -> list[str]:
+    """BT.CPP Parallel thresholds for a py_trees Parallel policy (-1 = all children)."""
+    policy = getattr(n.behaviour, "policy", None)
+    if isinstance(policy, py_trees.common.ParallelPolicy.SuccessOnOne):
+        success = "1"
+    elif isinstance(policy, py_trees.common.ParallelPolicy.SuccessOnSelected):
+        success = str(len(policy.children))
+    else:
+        success = "-1"
+    return [f'success_count="{success}"', 'failure_count="1"']

@@ -1,0 +1,353 @@
+"""Fit a colour calibration from one lap: patches found, labelled by the map, modelled, scored.
+
+The input is what the camera read on each frame of a lap (band mean RGB) together with the
+floor and tape colours followed at the time. The steps, all pure:
+
+1. normalise every reading against its floor and tape (:mod:`perception.normalise`);
+2. patch episodes are the runs of frames far from floor and tape (light-independent);
+3. labels come from the map: the patches of a lap come in map order, so the cyclic shift of
+   the map that best groups similar patches labels them all; a lap whose patches do not
+   group by the map's colours is reported, patch by patch, as not matching the map;
+4. per-colour Gaussians from the middle of each patch; a reject gate from their spread;
+5. the classifier replayed on the lap gives the measurement model p(z | x): the smoothed
+   confusion matrix of the runner's double-checked reading (never a zero entry), and the
+   detection statistics the patch tracker and double-check depend on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from perception.calibrated import CalibratedClassification, ClassModel, ColourDecider, ColourModel
+from perception.colour import NOTHING
+from perception.normalise import PRESENCE_THRESHOLD, normalise, presence
+
+#: Added to every class's standard deviation (normalised units): runs meet light and wear
+#: one lap does not show (4% of the floor-to-tape contrast, about 4 RGB units in the lab).
+SPREAD = 0.04
+#: The reject gate is at least this many standard deviations ...
+MIN_GATE = 4.0
+#: ... and this much beyond the farthest (99th percentile) reading of the lap's own patches.
+GATE_FACTOR = 1.5
+#: The best explanation must beat the best one without the chosen colour by this (std devs).
+MARGIN = 1.5
+#: Share of each patch episode, at both ends, left out of the class models (edges).
+TRIM = 0.2
+#: Episodes shorter than this are specks; gaps up to MAX_GAP frames inside one are bridged.
+MIN_EPISODE_FRAMES = 3
+MAX_GAP_FRAMES = 2
+#: Laplace pseudo-count of the confusion matrix: no reading is ever impossible.
+ALPHA = 1.0
+#: A patch is labelled consistently when it is this much nearer its own colour's other
+#: patches than any other colour's.
+CLEAR_RATIO = 0.6
+
+
+@dataclass(frozen=True)
+class LapFrame:
+    """One camera frame of the lap: the colour band's mean and the floor and tape followed then."""
+
+    t: float
+    rgb: np.ndarray
+    floor: np.ndarray
+    line: np.ndarray
+    true_office: int | None = None  # the simulator's ground truth, when there is one
+
+
+@dataclass
+class Episode:
+    """A run of patch-like frames [start, end) and what it was matched to."""
+
+    start: int
+    end: int
+    t0: float
+    t1: float
+    colour: np.ndarray  # median normalised reading of its middle
+    label: str = ""
+    office: int = -1
+    true_office: int | None = None
+
+    @property
+    def interior(self) -> range:
+        n = self.end - self.start
+        cut = int(math.floor(TRIM * n))
+        return range(self.start + cut, self.end - cut)
+
+
+class LapMismatch(ValueError):
+    """The patches seen on the lap do not match the map; ``problems`` says where."""
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = problems
+        super().__init__("; ".join(problems))
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The result: the classifier's model, the measurement model and how well it all did."""
+
+    model: ColourModel
+    episodes: list[Episode]
+    first_office: int
+    measurement: dict[str, dict[str, float]]
+    counts: dict[str, dict[str, int]]
+    detection: dict[str, Any]
+    accuracy: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+
+def normalised_readings(frames: Sequence[LapFrame]) -> np.ndarray:
+    """(N, 3) readings, each normalised against the floor and tape followed at its time."""
+    return np.array([normalise(f.rgb, f.floor, f.line) for f in frames]).reshape(-1, 3)
+
+
+def find_episodes(y: np.ndarray, times: Sequence[float]) -> list[Episode]:
+    """Runs of patch-like readings (specks dropped, short dropouts bridged)."""
+    patchy = np.asarray(presence(y)) >= PRESENCE_THRESHOLD
+    runs: list[list[int]] = []
+    for i in np.flatnonzero(patchy):
+        if runs and i - runs[-1][1] <= MAX_GAP_FRAMES + 1:
+            runs[-1][1] = int(i)
+        else:
+            runs.append([int(i), int(i)])
+    episodes = []
+    for a, b in runs:
+        if b - a + 1 < MIN_EPISODE_FRAMES:
+            continue
+        ep = Episode(a, b + 1, float(times[a]), float(times[b]), np.zeros(3))
+        ep.colour = np.median(y[list(ep.interior)], axis=0)
+        episodes.append(ep)
+    return episodes
+
+
+def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int) -> tuple[int, list[str]]:
+    """Give each episode its office and colour from the map; returns (first office, notes).
+
+    Raises :class:`LapMismatch` naming the patches that do not fit.
+    """
+    n, m = len(offices), len(episodes)
+    if m < n:
+        raise LapMismatch([f"saw {m} patches on the lap but the map has {n} offices; expected at least one full lap "
+                           "(is a patch too faint, or did the lap end early?)"])
+    colours = np.array([e.colour for e in episodes])
+    scores = []
+    for offset in range(n):
+        labels = [offices[(offset + j) % n] for j in range(m)]
+        scores.append(_scatter(colours, labels))
+    best = min(scores)
+    tied = [o for o, s in enumerate(scores) if s <= best + 1e-9]
+    offset = start_before if start_before in tied else tied[0]
+    labels = [offices[(offset + j) % n] for j in range(m)]
+    problems = []
+    names = list(dict.fromkeys(offices))
+    for j, ep in enumerate(episodes):
+        ep.label, ep.office = labels[j], (offset + j) % n
+        own = _loo_distance(colours, labels, j, labels[j])
+        other = min((_centroid_distance(colours, labels, j, c) for c in names if c != labels[j]), default=math.inf)
+        if own is not None and not own < CLEAR_RATIO * other:
+            nearest = min((c for c in names if c != labels[j]), key=lambda c: _centroid_distance(colours, labels, j, c))
+            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the map "
+                            f"has {labels[j]} at office {ep.office}")
+    for a in names:
+        for b in names:
+            if a < b:
+                ca, cb = _centroid(colours, labels, a), _centroid(colours, labels, b)
+                if ca is not None and cb is not None and np.linalg.norm(ca - cb) < 2 * PRESENCE_THRESHOLD:
+                    problems.append(f"{a} and {b} look the same to the camera (normalised colours "
+                                    f"{_fmt(ca)} and {_fmt(cb)}); they cannot be told apart")
+    if problems:
+        raise LapMismatch(problems)
+    notes = []
+    if offset != start_before:
+        notes.append(f"the lap's first patch matched office {offset}, not map.start_before ({start_before})")
+    return offset, notes
+
+
+def fit_classes(episodes: list[Episode], y: np.ndarray, names: Sequence[str]) -> dict[str, ClassModel]:
+    """Mean and covariance of each colour's normalised readings from the middle of its patches."""
+    out = {}
+    for name in names:
+        idx = [i for e in episodes if e.label == name for i in e.interior]
+        samples = y[idx]
+        cov = np.cov(samples, rowvar=False) if len(samples) >= 3 else np.zeros((3, 3))
+        out[name] = ClassModel(samples.mean(axis=0), np.atleast_2d(cov), len(samples),
+                               sum(1 for e in episodes if e.label == name))
+    return out
+
+
+def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_before: int = 0, *,
+                  readings: int = 3, enter_frames: int = 2) -> Calibration:
+    """The whole fit. ``readings`` and ``enter_frames`` are the mission's double-check and
+    patch-entry settings, so the confusion matrix describes the readings the runner takes."""
+    y = normalised_readings(frames)
+    episodes = find_episodes(y, [f.t for f in frames])
+    first, notes = label_episodes(episodes, offices, start_before)
+    for ep in episodes:
+        truths = [frames[i].true_office for i in ep.interior if frames[i].true_office is not None]
+        ep.true_office = Counter(truths).most_common(1)[0][0] if truths else None
+    names = list(dict.fromkeys(offices))
+    classes = fit_classes(episodes, y, names)
+    floor = np.median([f.floor for f in frames], axis=0)
+    line = np.median([f.line for f in frames], axis=0)
+    provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN)
+    decider = ColourDecider(provisional)
+    own = [decider.own_distance(y[i], names.index(e.label)) for e in episodes for i in e.interior]
+    gate = max(MIN_GATE, GATE_FACTOR * float(np.percentile(own, 99))) if own else MIN_GATE
+    decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN))
+    decisions = [decider.decide(v) for v in y]
+    patchy = [d for d in decisions if d.presence >= PRESENCE_THRESHOLD]
+    read_share = sum(d.colour != NOTHING for d in patchy) / len(patchy) if patchy else 1.0
+    model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share)
+    counts = confusion_counts(episodes, decisions, names, readings, enter_frames)
+    measurement = smoothed(counts, names)
+    detection = detection_stats(episodes, decisions, enter_frames, read_share, len(frames))
+    accuracy = accuracy_summary(episodes, decisions, counts, names)
+    return Calibration(model, episodes, first, measurement, counts, detection, accuracy, notes)
+
+
+# ------------------------------------------------------------- the runner's readings
+
+
+def double_checks(decisions: Sequence[str], readings: int, enter_frames: int) -> list[str]:
+    """The readings the runner would take on one patch: after entry, majorities of ``readings`` frames.
+
+    Entry is ``enter_frames`` equal colour decisions in a row (the patch tracker); then every
+    following block of ``readings`` frames, up to the last frame read as a colour, is one
+    possible double-check. A patch never entered gives one 'nothing'.
+    """
+    run, last, entered = 0, NOTHING, None
+    for i, d in enumerate(decisions):
+        run = 0 if d == NOTHING else (run + 1 if d == last else 1)
+        last = d
+        if run >= enter_frames:
+            entered = i
+            break
+    if entered is None:
+        return [NOTHING]
+    end = max(i for i, d in enumerate(decisions) if d != NOTHING) + 1
+    out = []
+    j = entered + 1
+    while j + readings <= end:
+        out.append(Counter(decisions[j:j + readings]).most_common(1)[0][0])
+        j += readings
+    return out or [Counter(decisions[entered + 1:entered + 1 + readings] or [decisions[entered]]).most_common(1)[0][0]]
+
+
+def confusion_counts(episodes: list[Episode], decisions: Sequence[CalibratedClassification], names: Sequence[str],
+                     readings: int, enter_frames: int) -> dict[str, dict[str, int]]:
+    """counts[true colour][reading] over every double-check the lap allows."""
+    counts = {c: {z: 0 for z in [*names, NOTHING]} for c in names}
+    for ep in episodes:
+        for z in double_checks([decisions[i].colour for i in range(ep.start, ep.end)], readings, enter_frames):
+            counts[ep.label][z] += 1
+    return counts
+
+
+def smoothed(counts: dict[str, dict[str, int]], names: Sequence[str], alpha: float = ALPHA) -> dict[str, dict[str, float]]:
+    """p(z | x) = (count + alpha) / (total + alpha * readings): a row per colour, never a zero.
+
+    Rounded to 6 decimals with the largest entry taking the remainder, so each row sums to
+    exactly 1 as the mission checks require.
+    """
+    table = {}
+    for c in names:
+        row = counts[c]
+        total = sum(row.values()) + alpha * len(row)
+        probs = {z: round((k + alpha) / total, 6) for z, k in row.items()}
+        top = max(probs, key=lambda z: probs[z])
+        probs[top] = round(1.0 - math.fsum(v for z, v in probs.items() if z != top), 6)
+        table[c] = probs
+    return table
+
+
+def detection_stats(episodes: list[Episode], decisions: Sequence[CalibratedClassification], enter_frames: int,
+                    read_share: float, n_frames: int) -> dict[str, Any]:
+    """What the patch tracker and the double-check can expect from this classifier."""
+    inside = {i for e in episodes for i in range(e.start, e.end)}
+    background = [d for i, d in enumerate(decisions) if i not in inside]
+    false_colour = sum(d.colour != NOTHING for d in background)
+    entries, detected, wrong = [], 0, 0
+    for ep in episodes:
+        colours = [decisions[i].colour for i in range(ep.start, ep.end)]
+        wrong += sum(c not in (NOTHING, ep.label) for c in colours)
+        first = next((k for k in range(len(colours)) if colours[k] != NOTHING
+                      and colours[k:k + enter_frames] == [colours[k]] * enter_frames), None)
+        if first is not None:
+            detected += 1
+            entries.append(first + enter_frames)
+    q = (false_colour + 1) / (len(background) + 2)
+    enter = next((k for k in range(1, 10) if len(background) * q**k < 0.01), 10)
+    return {
+        "patches": len(episodes),
+        "patches_entered": detected,
+        "frames_per_patch": float(np.median([e.end - e.start for e in episodes])) if episodes else 0.0,
+        "frames_to_enter": float(np.median(entries)) if entries else None,
+        "wrong_colour_frames": wrong,
+        "background_frames": len(background),
+        "background_read_as_colour": false_colour,
+        "patch_frames_read": round(read_share, 4),
+        "recommended_enter_frames": enter,
+        "frames": n_frames,
+    }
+
+
+def accuracy_summary(episodes: list[Episode], decisions: Sequence[CalibratedClassification],
+                     counts: dict[str, dict[str, int]], names: Sequence[str]) -> dict[str, Any]:
+    """Per colour: frames in patch middles read right, double-checks read right; truth if known."""
+    per: dict[str, Any] = {}
+    tot_f = ok_f = 0
+    for c in names:
+        idx = [i for e in episodes if e.label == c for i in e.interior]
+        ok = sum(decisions[i].colour == c for i in idx)
+        checks = sum(counts[c].values())
+        per[c] = {"patches": sum(e.label == c for e in episodes), "frames": len(idx),
+                  "frames_right": round(ok / len(idx), 4) if idx else None,
+                  "double_checks": checks,
+                  "double_checks_right": round(counts[c][c] / checks, 4) if checks else None}
+        tot_f += len(idx)
+        ok_f += ok
+    all_checks = sum(sum(r.values()) for r in counts.values())
+    right_checks = sum(counts[c][c] for c in names)
+    known = [e for e in episodes if e.true_office is not None]
+    return {
+        "frames_right": round(ok_f / tot_f, 4) if tot_f else None,
+        "double_checks_right": round(right_checks / all_checks, 4) if all_checks else None,
+        "labels_match_truth": f"{sum(e.true_office == e.office for e in known)}/{len(known)}" if known else None,
+        "per_colour": per,
+    }
+
+
+# ---------------------------------------------------------------------------- helpers
+
+
+def _centroid(colours: np.ndarray, labels: Sequence[str], name: str, skip: int | None = None) -> np.ndarray | None:
+    idx = [k for k, lab in enumerate(labels) if lab == name and k != skip]
+    return colours[idx].mean(axis=0) if idx else None
+
+
+def _scatter(colours: np.ndarray, labels: Sequence[str]) -> float:
+    total = 0.0
+    for name in set(labels):
+        idx = [k for k, lab in enumerate(labels) if lab == name]
+        total += float(((colours[idx] - colours[idx].mean(axis=0)) ** 2).sum())
+    return total
+
+
+def _loo_distance(colours: np.ndarray, labels: Sequence[str], j: int, name: str) -> float | None:
+    """Distance of patch j to the other patches of its own colour (None if it is the only one)."""
+    c = _centroid(colours, labels, name, skip=j)
+    return None if c is None else float(np.linalg.norm(colours[j] - c))
+
+
+def _centroid_distance(colours: np.ndarray, labels: Sequence[str], j: int, name: str) -> float:
+    c = _centroid(colours, labels, name, skip=j)
+    return math.inf if c is None else float(np.linalg.norm(colours[j] - c))
+
+
+def _fmt(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.2f}" for x in v) + "]"

@@ -1,0 +1,221 @@
+"""Colour readings relative to the floor and the line seen now: the light-robust space.
+
+A camera reading x (band mean RGB) is mapped, per channel, to
+
+    y = (x - line) / (floor - line)
+
+so the floor reads (1, 1, 1) and the tape (0, 0, 0) whatever the light. This is a two-point
+(black and white point) white balance: it undoes any per-channel gain (light level,
+exposure, colour cast) *and* any per-channel offset (veiling glare, black level), which a
+floor-only ratio would not. The floor and line are those the camera sees *now*, followed
+between patches by :class:`Background` (on a patch no floor is in view).
+
+Pure functions and a small stateful tracker over numpy arrays; no I/O.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from missions.schema import ColourReading, LineDetector
+from perception.colour import read_floor
+from perception.line import LineObservation, sampled_rows
+
+#: Floor and line must differ by at least this much (grey levels) in a channel, else the
+#: channel's span is clamped here so that noise is not blown up.
+MIN_SPAN = 8.0
+#: A floor reading this far (relative) from the tracked floor is a light step: follow fast.
+STEP_CHANGE = 0.12
+#: Tracking rate after a light step (per reading).
+STEP_RATE = 0.5
+#: When no pixel looks like the tracked floor, a new floor is taken only after this many
+#: frames in a row agree (to within STEP_STEADY, relative): a light step stays, a patch
+#: edge sweeping through the band does not.
+STEP_FRAMES = 8
+STEP_STEADY = 0.03
+#: Floor pixels: grey level within this factor of the tracked floor's (vignetting, drift) ...
+FLOOR_GREY_RANGE = (0.6, 1.5)
+#: ... and chromaticity (R/G and B/G) within this of the tracked floor's (patches differ).
+FLOOR_CHROMA_TOLERANCE = 0.07
+#: Fewer floor pixels than this share of the band: the light changed, use the plain reading.
+MIN_FLOOR_SHARE = 0.15
+#: Fewer clean tape pixels than this share of the line's middle: no tape reading.
+MIN_TAPE_SHARE = 0.3
+#: Reference readings use at most this many rows of a band and every SAMPLE_STEP-th
+#: column: a few thousand pixels average the noise away, more only cost time.
+SAMPLE_ROWS = 12
+SAMPLE_STEP = 2
+
+
+def normalise(rgb: np.ndarray, floor: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """(3,) or (N, 3) camera RGB -> floor/line-normalised values (floor 1, line 0)."""
+    span = np.maximum(np.asarray(floor, dtype=np.float64) - line, MIN_SPAN)
+    return (np.asarray(rgb, dtype=np.float64) - line) / span
+
+
+def denormalise(y: np.ndarray, floor: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`normalise`: what the camera would read."""
+    span = np.maximum(np.asarray(floor, dtype=np.float64) - line, MIN_SPAN)
+    return np.asarray(y, dtype=np.float64) * span + line
+
+
+#: A normalised reading this far (normalised units) from the floor-line grey segment is not
+#: floor or tape: a patch, an edge of one, or something unknown. Light-independent.
+PRESENCE_THRESHOLD = 0.10
+
+
+def presence(y: np.ndarray) -> np.ndarray | float:
+    """Distance of normalised readings (..., 3) from the grey segment between line (0) and floor (1)."""
+    y = np.asarray(y, dtype=np.float64)
+    t = np.clip(y.mean(axis=-1, keepdims=True), 0.0, 1.0)
+    d = np.linalg.norm(y - t, axis=-1)
+    return float(d) if d.ndim == 0 else d
+
+
+def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation,
+                     floor: np.ndarray, tape: np.ndarray) -> np.ndarray | None:
+    """Median RGB of the tape's middle half in the line band, None if no clean tape is seen.
+
+    Only pixels that, normalised against the tracked ``floor`` and ``tape``, lie near the
+    floor-tape grey line and darker than halfway count: where the band still overlaps a
+    patch (leaving one, the line band is the last to clear it) those pixels are patch or a
+    patch-tape mixture and are left out. Before the first reading (NaN references) the
+    darker half of the middle columns is used.
+    """
+    if not line.found or line.position_px is None or line.width_px < 4:
+        return None
+    band = sampled_rows(image, cfg.band, SAMPLE_ROWS)
+    half = max(1.0, line.width_px / 4.0)
+    c0 = max(0, int(round(line.position_px - half)))
+    c1 = min(band.shape[1], int(round(line.position_px + half)) + 1)
+    if c1 <= c0:
+        return None
+    pixels = band[:, c0:c1:SAMPLE_STEP].reshape(-1, 3).astype(np.float64)
+    if np.all(np.isfinite(floor)) and np.all(np.isfinite(tape)):
+        y = normalise(pixels, floor, tape)
+        keep = (presence(y) < PRESENCE_THRESHOLD) & (y.mean(axis=1) < 0.5)
+    else:
+        grey = pixels @ np.array([0.299, 0.587, 0.114])
+        keep = grey <= np.median(grey)
+    if np.count_nonzero(keep) < MIN_TAPE_SHARE * len(pixels):
+        return None
+    return np.median(pixels[keep], axis=0)
+
+
+def read_floor_like(image: np.ndarray, reading: ColourReading, floor: np.ndarray) -> np.ndarray | None:
+    """Mean RGB of the colour band's pixels that look like the tracked floor, None if too few.
+
+    "Like the floor" is by chromaticity (R/G, B/G), which vignetting and slow dimming leave
+    alone but every patch colour changes, and by a wide grey-level range that excludes the
+    tape. So the reading covers the same band area a patch reading does (the vignetted ends
+    too), and a patch edge in the band does not leak into it.
+    """
+    band = sampled_rows(image, reading.band, SAMPLE_ROWS)[:, ::SAMPLE_STEP].astype(np.float32)
+    r, g, b = band[..., 0], band[..., 1], band[..., 2]
+    fr, fg, fb = (float(c) for c in np.maximum(floor, 1.0))
+    grey = 0.299 * r + 0.587 * g + 0.114 * b
+    floor_grey = 0.299 * fr + 0.587 * fg + 0.114 * fb
+    lo, hi = FLOOR_GREY_RANGE
+    gg = np.maximum(g, 1.0)
+    tol = FLOOR_CHROMA_TOLERANCE
+    mask = ((grey >= lo * floor_grey) & (grey <= hi * floor_grey)
+            & (np.abs(r / gg - fr / fg) <= tol) & (np.abs(b / gg - fb / fg) <= tol))
+    count = int(np.count_nonzero(mask))
+    if count < MIN_FLOOR_SHARE * mask.size:
+        return None
+    return band[mask].mean(axis=0).astype(np.float64)
+
+
+class Background:
+    """The floor and line colours as the camera sees them now (raw RGB), followed over a run.
+
+    Starts from the calibration's colours; the first reading of each replaces them (the
+    light at the start of a run need not be the calibration's). Then an exponential moving
+    average at ``rate`` per reading follows slow drift, and a floor reading far from the
+    tracked value is followed at :data:`STEP_RATE`. When the light jumps so far that no
+    pixel looks like the floor any more, the band's plain bright grey pixels become the
+    floor once they have agreed for :data:`STEP_FRAMES` frames.
+    """
+
+    def __init__(self, floor: np.ndarray, line: np.ndarray, rate: float, *, track: bool = True) -> None:
+        self.floor = np.array(floor, dtype=np.float64)
+        self.line = np.array(line, dtype=np.float64)
+        self.reference_floor = self.floor.copy()
+        self.reference_line = self.line.copy()
+        self.rate = float(rate)
+        self.track = track
+        self.floor_readings = 0
+        self.line_readings = 0
+        self.steps = 0
+        self._unmatched: list[np.ndarray] = []  # plain floor readings while nothing looked like the floor
+
+    def normalise(self, rgb: np.ndarray) -> np.ndarray:
+        return normalise(rgb, self.floor, self.line)
+
+    def observe(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector,
+                line: LineObservation) -> None:
+        """Take the floor and line colours from a frame known to show no patch."""
+        if not self.track:
+            return
+        floor = read_floor_like(image, reading, self.floor)
+        if floor is not None:
+            self._unmatched.clear()
+            stepped = self.observe_floor(floor)
+            tape = read_line_colour(image, line_cfg, line, self.floor, self.line)
+            if tape is not None:
+                self.observe_line(tape, fast=stepped)
+            return
+        # No pixel looks like the floor we follow: the light changed, or a patch is coming
+        # into view. Only a change that stays put for STEP_FRAMES frames is the light.
+        step = self._steady_change(read_floor(image, reading))
+        if step is not None:
+            self.floor = step
+            self.steps += 1
+            self.floor_readings += 1
+            tape = read_line_colour(image, line_cfg, line, np.full(3, np.nan), self.line)
+            if tape is not None:
+                self.line = tape
+                self.line_readings += 1
+
+    def _steady_change(self, candidate: np.ndarray | None) -> np.ndarray | None:
+        """The mean of the last STEP_FRAMES plain floor readings if they agree, else None."""
+        if candidate is None:
+            self._unmatched.clear()
+            return None
+        if self.floor_readings == 0:
+            return candidate  # nothing followed yet: the first reading is the floor
+        self._unmatched.append(np.asarray(candidate, dtype=np.float64))
+        if len(self._unmatched) < STEP_FRAMES:
+            return None
+        recent = np.array(self._unmatched[-STEP_FRAMES:])
+        del self._unmatched[:-STEP_FRAMES]
+        mean = recent.mean(axis=0)
+        if float(np.max((recent.max(axis=0) - recent.min(axis=0)) / np.maximum(mean, 1.0))) > STEP_STEADY:
+            return None  # still changing: a patch edge sweeping through the band
+        self._unmatched.clear()
+        return mean
+
+    def observe_floor(self, rgb: np.ndarray) -> bool:
+        """Follow a floor reading; True if it was a light step (followed fast)."""
+        rgb = np.asarray(rgb, dtype=np.float64)
+        step = False
+        if self.floor_readings == 0:
+            self.floor = rgb.copy()
+        else:
+            change = float(np.max(np.abs(rgb - self.floor) / np.maximum(self.floor, 1.0)))
+            step = change > STEP_CHANGE
+            if step:
+                self.steps += 1
+            self.floor += (max(self.rate, STEP_RATE) if step else self.rate) * (rgb - self.floor)
+        self.floor_readings += 1
+        return step
+
+    def observe_line(self, rgb: np.ndarray, *, fast: bool = False) -> None:
+        """Follow a tape reading (fast after a light step the floor showed)."""
+        rgb = np.asarray(rgb, dtype=np.float64)
+        if self.line_readings == 0:
+            self.line = rgb.copy()
+        else:
+            self.line += (max(self.rate, STEP_RATE) if fast else self.rate) * (rgb - self.line)
+        self.line_readings += 1

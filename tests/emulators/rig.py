@@ -1,0 +1,43 @@
+"""Small helpers for driving a real backend against an emulator in tests."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import cv2
+import numpy as np
+
+from missions.schema import RobotSpec
+
+TICK_S = 0.05
+
+
+def robot_spec(backend: str, port: str, **overrides: Any) -> RobotSpec:
+    return RobotSpec.model_validate({"backend": backend, "port": port, **overrides})
+
+
+def frame_folder(folder: Path, n: int = 4) -> Path:
+    """A few floor-grey 640x480 frames: a camera for tests that are not about the camera."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(n):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), np.full((480, 640, 3), 150 + i, np.uint8))
+    return folder
+
+
+def drive(backend: Any, seconds: float, linear: float, angular: float) -> None:
+    """What the runner does: command, then advance one tick, for ``seconds`` of wall time."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        backend.command(linear, angular)
+        backend.advance(TICK_S)
+
+
+def wait_for(condition: Callable[[], bool], timeout: float = 3.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.005)
+    return condition()

@@ -1,0 +1,163 @@
+"""A real mission on the ``turtlebot`` backend against the emulated OpenCR, with a replayed
+video of the simulator's camera: it drives within limits, and however the run ends (time
+limit, Ctrl-C, SIGTERM, camera failure, serial failure, an exception) the last velocity
+command the OpenCR receives is zero, followed by torque off."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import pytest
+import yaml
+
+from emulators.opencr import OpenCREmulator
+from emulators.rig import wait_for
+from hal.opencr import firmware_wheel_lsb
+from missions.cli import make_backend
+from missions.compiler import compile_mission
+from missions.errors import BackendError
+from missions.loader import load_mission_text
+from missions.runner import run_mission
+from missions.testing import SimRig, deep_merge
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "missions" / "lab.yaml"
+
+
+@pytest.fixture(scope="module")
+def videos(tmp_path_factory) -> dict[str, Path]:
+    """What the simulated down-looking camera sees while driving along the tape: 3 s, and 0.5 s."""
+    folder = tmp_path_factory.mktemp("videos")
+    paths = {"long": folder / "lab_3s.mp4", "short": folder / "lab_0.5s.mp4"}
+    writers = {k: cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*"mp4v"), 30.0, (640, 480)) for k, p in paths.items()}
+    rig = SimRig.from_mission(LAB, seed=3)
+    try:
+        for i in range(90):
+            rig.hal.command(0.15, 0.0)
+            rig.hal.advance(1.0 / 30.0)
+            bgr = cv2.cvtColor(rig.hal.latest_frame().image, cv2.COLOR_RGB2BGR)
+            writers["long"].write(bgr)
+            if i < 15:
+                writers["short"].write(bgr)
+    finally:
+        rig.close()
+        for writer in writers.values():
+            writer.release()
+    return paths
+
+
+@pytest.fixture
+def opencr():
+    with OpenCREmulator() as emu:
+        yield emu
+
+
+def run_mission_process(opencr: OpenCREmulator, camera: Path, cwd: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "missions.cli", str(LAB), "--port", opencr.path, "--camera", str(camera), *extra],
+        cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+def assert_stopped_last(opencr: OpenCREmulator) -> None:
+    """The very last velocity command is zero and torque goes off after it; nothing follows."""
+    last = opencr.last_command
+    assert last is not None and (last.linear_raw, last.angular_raw) == (0, 0)
+    assert opencr.torque_writes[-1][1] is False and opencr.torque_writes[-1][0] > last.time
+    writes = [p for p in opencr.packets() if p.instruction == 0x03]
+    assert writes[-1].params[:3] == b"\x95\x00\x00"  # torque off is the last write of all
+    assert opencr.goal == (0.0, 0.0) and wait_for(lambda: not opencr.torque)
+
+
+def test_run_mission_drives_the_emulated_opencr(opencr, videos, tmp_path):
+    proc = run_mission_process(opencr, videos["long"], tmp_path, "--max-time", "2", "--json")
+    out, err = proc.communicate(timeout=30)
+    summary = json.loads(out)
+    assert summary["outcome"] == "failed" and "--max-time of 2 s reached" in summary["reason"], err
+    assert summary["last_command"] == [0.0, 0.0]
+
+    packets = opencr.packets()
+    assert packets[0].instruction == 0x01  # ping first
+    assert opencr.torque_writes[0][1] is True
+    moving = [c for c in opencr.commands if (c.linear_raw, c.angular_raw) != (0, 0)]
+    assert len(moving) >= 20 and statistics.median(c.linear_raw for c in moving) >= 10  # it followed the tape
+    for c in opencr.commands:
+        assert abs(c.linear_raw) <= 26 and abs(c.angular_raw) <= 182
+        assert max(abs(x) for x in firmware_wheel_lsb(c.linear_raw, c.angular_raw)) <= 330
+    assert opencr.rejected_wheel_goals == 0
+    beats = opencr.heartbeats
+    gaps = [b[0] - a[0] for a, b in zip(beats, beats[1:])]
+    assert len(beats) >= 15 and all(a[1] != b[1] for a, b in zip(beats, beats[1:]))
+    assert 0.08 <= statistics.median(gaps) <= 0.12  # turtlebot3_node's 100 ms
+    assert opencr.link_timeouts == 0  # the firmware never thought the host was gone
+    assert_stopped_last(opencr)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_the_robot_before_run_mission_exits(opencr, videos, tmp_path, sig):
+    proc = run_mission_process(opencr, videos["long"], tmp_path, "--max-time", "30")
+    try:
+        assert wait_for(lambda: any(c.linear_raw > 0 for c in opencr.commands), timeout=15), proc.stderr
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=15)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert_stopped_last(opencr)
+
+
+def test_a_camera_that_stops_ends_the_run_with_the_robot_stopped(opencr, videos, tmp_path):
+    proc = run_mission_process(opencr, videos["short"], tmp_path, "--max-time", "30")
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1
+    assert "run-mission: error: camera: replay of" in err and "ended after 15 frames" in err
+    assert "Traceback" not in err
+    assert any(c.linear_raw > 0 for c in opencr.commands)
+    assert_stopped_last(opencr)
+
+
+# ------------------------------------------------------------- in process
+
+
+def lab_on(opencr: OpenCREmulator, **robot: object):
+    data = deep_merge(yaml.safe_load(LAB.read_text()), {"robot": robot} if robot else {})
+    return load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (test)", base_path=LAB)
+
+
+def test_an_exception_in_the_loop_still_ends_with_zero(opencr, videos):
+    mission = lab_on(opencr)
+    backend = make_backend(mission, force_sim=False, seed=1, realtime=False, port=opencr.path,
+                           camera=str(videos["long"]))
+
+    def explode(state, t):
+        if t > 0.5:
+            raise RuntimeError("a bug in a behaviour")
+
+    with pytest.raises(RuntimeError, match="a bug in a behaviour"):
+        run_mission(compile_mission(mission), backend, on_tick=explode)
+    assert any(c.linear_raw > 0 for c in opencr.commands)
+    assert_stopped_last(opencr)
+
+
+def test_a_serial_link_that_fails_ends_the_run_and_the_zero_still_reaches_the_opencr(opencr, videos):
+    """Replies garbled for good (the cable's data lines failing): the writes still arrive."""
+    mission = lab_on(opencr, reconnect={"first_delay_s": 0.05, "max_delay_s": 0.1, "give_up_s": 0.3})
+    backend = make_backend(mission, force_sim=False, seed=1, realtime=False, port=opencr.path,
+                           camera=str(videos["long"]))
+
+    def garble(state, t):
+        if t > 0.5:
+            opencr.corrupt_all = True
+
+    with pytest.raises(BackendError, match="lost the OpenCR on .* could not reconnect .*CRC"):
+        run_mission(compile_mission(mission), backend, on_tick=garble)
+    assert_stopped_last(opencr)

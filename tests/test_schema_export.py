@@ -1,0 +1,80 @@
+"""`mission schema`: a JSON Schema editors can use; it accepts the shipped missions, rejects
+broken ones the way the loader does, and describes every field."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+import yaml
+
+from missions.cli import mission_main
+from missions.errors import MissionError
+from missions.json_schema import mission_json_schema
+from missions.loader import load_mission_text
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = (ROOT / "missions" / "lab.yaml").read_text()
+
+
+@pytest.fixture(scope="module")
+def validator() -> jsonschema.Draft202012Validator:
+    schema = mission_json_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)  # a valid 2020-12 schema itself
+    return jsonschema.Draft202012Validator(schema)
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "missions").glob("*.yaml")))
+def test_the_schema_accepts_the_shipped_missions(validator: jsonschema.Draft202012Validator, name: str) -> None:
+    data = yaml.safe_load((ROOT / "missions" / name).read_text())
+    assert [e.message for e in validator.iter_errors(data)] == []
+
+
+# The broken examples of tests/test_mission_files.py that are about the file's shape; the rest
+# (unknown colour, target not on the map, tables not summing to 1) need `mission check`.
+BROKEN = [
+    ("typo key", LAB.replace("cruise_speed:", "cruise_sped:"), "cruise_sped"),
+    ("speed out of range", LAB.replace("cruise_speed: 0.18", "cruise_speed: 0.5"), "0.26"),
+    ("negative probability", LAB.replace("[0.01, 0.03, 0.94, 0.02]", "[-0.01, 0.05, 0.94, 0.02]"), "-0.01"),
+    ("unknown method", LAB.replace("method: nearest", "method: nearst"), ""),
+    ("wrong type", LAB.replace("tick_hz: 20", "tick_hz: fast"), "fast"),
+    ("missing required field", LAB.replace("name: Lab mail round", "nom: Lab mail round"), ""),
+    ("unknown section", LAB + "\nextras: {colour: pink}\n", "extras"),
+    ("unknown log setting", LAB + "\nlog: {frames_hz: 5, frame_rate: 4}\n", "frame_rate"),
+]
+
+
+@pytest.mark.parametrize("label,text,needle", BROKEN, ids=[b[0] for b in BROKEN])
+def test_the_schema_rejects_broken_missions_like_the_loader(validator: jsonschema.Draft202012Validator,
+                                                             label: str, text: str, needle: str) -> None:
+    assert text != LAB, "the example did not change the mission"
+    errors = list(validator.iter_errors(yaml.safe_load(text)))
+    assert errors, label
+    assert needle in " ".join(str(e.message) for e in errors) + " ".join(str(e.instance) for e in errors)
+    with pytest.raises(MissionError):
+        load_mission_text(text, "broken.yaml")
+
+
+def _properties(schema: dict[str, Any]):
+    yield "Mission", schema
+    yield from schema["$defs"].items()
+
+
+def test_every_field_has_a_description() -> None:
+    schema = mission_json_schema()
+    missing = [f"{model}.{field}" for model, node in _properties(schema)
+               for field, prop in node.get("properties", {}).items() if not prop.get("description")]
+    assert missing == []
+    assert schema["$schema"].endswith("2020-12/schema") and schema["description"]
+
+
+def test_mission_schema_prints_it_or_writes_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert mission_main(["schema"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == mission_json_schema()
+    out = tmp_path / "mission.schema.json"
+    assert mission_main(["schema", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == printed
