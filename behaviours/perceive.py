@@ -14,6 +14,11 @@ from perception.frame_health import garbled_rows, same_image, signature
 from perception.line import detect_line
 
 
+#: A frame counts as frozen from the second identical repeat on: one repeat can be chance
+#: (a static scene and sensor noise that happens to match), two in a row is a stuck camera.
+FROZEN_REPEATS = 2
+
+
 class Perceive(MissionBehaviour):
     """Runs first on every tick; always SUCCESS. Only a new frame changes the readings."""
 
@@ -27,7 +32,8 @@ class Perceive(MissionBehaviour):
         self.safety = safety  # which unusable frames (frozen, corrupted) to ignore
         self._last_seq = -1
         self._accepted: Frame | None = None  # the newest frame that passed the checks
-        self._signature: np.ndarray | None = None  # of the last accepted frame
+        self._signature: np.ndarray | None = None  # of the last frame that differed from its predecessor
+        self._repeats = 0  # frames in a row identical to it
         self._rejecting: str | None = None
 
     def initialise(self) -> None:
@@ -40,6 +46,7 @@ class Perceive(MissionBehaviour):
         self._last_seq = -1
         self._accepted = None
         self._signature = None
+        self._repeats = 0
         self._rejecting = None
 
     def update(self) -> py_trees.common.Status:
@@ -92,10 +99,13 @@ class Perceive(MissionBehaviour):
         reason = None
         if checks.reject_corrupted_frames and garbled_rows(frame.image) > 0.0:
             reason = "corrupted"
-        elif checks.reject_frozen_frames and same_image(frame.image, self._signature):
-            reason = "frozen"
         elif checks.reject_frozen_frames:
-            self._signature = signature(frame.image)
+            if same_image(frame.image, self._signature):
+                self._repeats += 1
+            else:
+                self._signature, self._repeats = signature(frame.image), 0
+            if self._repeats >= FROZEN_REPEATS:
+                reason = "frozen"
         if reason != self._rejecting:
             if reason is None:
                 self.state.event(now, "frames_usable", after=self._rejecting)

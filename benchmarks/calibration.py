@@ -61,7 +61,8 @@ def lighting_for(condition: str) -> dict[str, Any]:
     return copy.deepcopy(DRIFT) if condition == "drift" else {"preset": condition}
 
 
-def variant(world: str, lighting: dict[str, Any], colours: str, calibration: Path | None = None) -> LoadedMission:
+def variant(world: str, lighting: dict[str, Any], colours: str, calibration: Path | None = None, *,
+            required: bool = True) -> LoadedMission:
     """The world's mission under ``lighting`` with calibrated colours or the report's thresholds."""
     path = ROOT / world
     data = yaml.safe_load(path.read_text())
@@ -70,13 +71,15 @@ def variant(world: str, lighting: dict[str, Any], colours: str, calibration: Pat
         assert calibration is not None
         data["colours"] = {"method": "calibrated", "file": str(calibration)}
         data["localization"]["measurement_model"] = "calibration"
+    elif colours == "references":
+        pass  # the mission's own hand-measured reference colours (colours.method: nearest)
     elif colours == "thresholds":
         seed = yaml.safe_load((ROOT / "missions/seed.yaml").read_text())
         data["colours"] = seed["colours"]
         data["localization"]["measurement_model"] = seed["localization"]["measurement_model"]
     text = yaml.safe_dump(data, sort_keys=False)
     return load_mission_text(text, f"{world} ({colours}, {lighting.get('preset')})", base_path=path,
-                             calibration_required=colours == "calibrated")
+                             calibration_required=required)
 
 
 def backend(mission: LoadedMission, seed: int) -> SimBackend:
@@ -86,7 +89,7 @@ def backend(mission: LoadedMission, seed: int) -> SimBackend:
 
 def calibrate(world: str, preset: str, seed: int, out: Path) -> dict[str, Any]:
     """One simulated calibration lap under ``preset``; writes ``out`` and returns its summary."""
-    mission = variant(world, {"preset": preset}, "calibrated", out)
+    mission = variant(world, {"preset": preset}, "calibrated", out, required=False)
     frames, lap = cal.drive_lap(mission, backend(mission, seed))
     result = cal.save(mission, cal.fit(mission, frames),
                       {"kind": "sim", "mission": world, "seed": seed, "lighting": preset}, out)

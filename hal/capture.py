@@ -147,15 +147,18 @@ class Capture:
     def start(self) -> Frame:
         """Open the source and return its first frame (raises CameraError if none comes)."""
         if self._thread is None:
-            self._reader = self._open()
+            self._reader = reader = self._open()
+            with self._lock:  # a restart begins afresh
+                self._frame, self._failure, self.frames = None, None, 0
+            self._first.clear()
             self._stop.clear()
-            self._thread = threading.Thread(target=self._run, name="camera-grabber", daemon=True)
+            self._thread = threading.Thread(target=self._run, args=(reader,), name="camera-grabber", daemon=True)
             self._thread.start()
-        if not self._first.wait(self.timeout_s) or self.latest() is None:
+        self._first.wait(self.timeout_s)
+        frame = self.latest()
+        if frame is None:
             self.close()
             raise CameraError(self._no_first_frame())
-        frame = self.latest()
-        assert frame is not None
         return frame
 
     def close(self) -> None:
@@ -242,9 +245,7 @@ class Capture:
 
     # ---------------------------------------------------------------- grabber
 
-    def _run(self) -> None:
-        reader = self._reader
-        assert reader is not None
+    def _run(self, reader: _Reader) -> None:
         paced = not self.source.live
         period = 1.0 / self._replay_fps
         t0 = self.clock()

@@ -36,8 +36,9 @@ class RealRobot(Backend):
     device_name = "robot"
 
     def __init__(self, camera: Capture, *, port: str, command_timeout_s: float, reconnect: Reconnect,
-                 service_period_s: float = 0.05) -> None:
+                 release_torque: bool = True, service_period_s: float = 0.05) -> None:
         self._t0 = time.monotonic()
+        self.release_torque = release_torque
         self.camera = camera
         self.camera.clock = self.now  # frames are stamped on this backend's clock
         self.port = port
@@ -72,12 +73,34 @@ class RealRobot(Backend):
         """Periodic device work between ticks (heartbeat, odometry poll); must be quick."""
 
     @abc.abstractmethod
-    def _release(self) -> None:
-        """Command zero, optionally switch torque off, close the link. Best effort, never raises."""
+    def _open_link(self) -> None:
+        """Open the serial link only (no device traffic); a no-op if it is open."""
+
+    @abc.abstractmethod
+    def _torque_off(self) -> None:
+        """Switch the wheel motors' torque off."""
 
     @abc.abstractmethod
     def _disconnect(self) -> None:
-        """Drop the link after a failure (no device traffic)."""
+        """Close the link (no device traffic)."""
+
+    def _release(self) -> None:
+        """Zero first, torque off second, each tried on its own; the link is closed last."""
+        try:
+            self._open_link()
+        except Exception:
+            return  # the port is gone: the device's own timeout has stopped the wheels
+        steps = [lambda: self._write_velocity(0.0, 0.0)]
+        if self.release_torque:
+            steps.append(self._torque_off)
+        try:
+            for step in steps:
+                try:
+                    step()
+                except Exception:
+                    continue  # best effort: the next step may still get through
+        finally:
+            self._disconnect()
 
     # ------------------------------------------------------------ lifecycle
 

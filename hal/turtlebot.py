@@ -35,7 +35,8 @@ class TurtleBotBackend(RealRobot):
 
     def __init__(self, spec: RobotSpec, camera: Capture, *, port: str | None = None) -> None:
         super().__init__(camera, port=port or spec.port, command_timeout_s=spec.command_timeout_s,
-                         reconnect=spec.reconnect, service_period_s=POLL_PERIOD_S)
+                         reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
+                         service_period_s=POLL_PERIOD_S)
         self.spec = spec
         self.link = DynamixelLink(self.port, baudrate=spec.baudrate, timeout_s=spec.serial_timeout_s,
                                   retries=spec.retries)
@@ -111,21 +112,8 @@ class TurtleBotBackend(RealRobot):
     def _disconnect(self) -> None:
         self.link.close()
 
-    def _release(self) -> None:
-        """Zero first, torque off second, each tried on its own; the link is closed last."""
-        try:
-            self.link.open()
-        except Exception:
-            return  # port gone: the firmware's heartbeat timeout has stopped the wheels
-        try:
-            for step in (lambda: self.opencr.set_velocity(0, 0), self._torque_off):
-                try:
-                    step()
-                except Exception:
-                    continue
-        finally:
-            self.link.close()
+    def _open_link(self) -> None:
+        self.link.open()
 
     def _torque_off(self) -> None:
-        if self.spec.release_torque_on_exit:
-            self.opencr.set_torque(False)
+        self.opencr.set_torque(False)

@@ -36,7 +36,8 @@ class XM430Backend(RealRobot):
 
     def __init__(self, spec: RobotSpec, camera: Capture, *, port: str | None = None) -> None:
         super().__init__(camera, port=port or spec.port, command_timeout_s=spec.command_timeout_s,
-                         reconnect=spec.reconnect, service_period_s=POLL_PERIOD_S)
+                         reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
+                         service_period_s=POLL_PERIOD_S)
         self.spec = spec
         self.link = DynamixelLink(self.port, baudrate=spec.baudrate, timeout_s=spec.serial_timeout_s,
                                   retries=spec.retries)
@@ -119,20 +120,8 @@ class XM430Backend(RealRobot):
     def _disconnect(self) -> None:
         self.link.close()
 
-    def _release(self) -> None:
-        try:
-            self.link.open()
-        except Exception:
-            return  # port gone: the motors' Bus Watchdog has stopped them
-        try:
-            for step in (lambda: self.wheels.set_goal(0, 0), self._torque_off):
-                try:
-                    step()
-                except Exception:
-                    continue
-        finally:
-            self.link.close()
+    def _open_link(self) -> None:
+        self.link.open()
 
     def _torque_off(self) -> None:
-        if self.spec.release_torque_on_exit:
-            self.wheels.set_torque(False)
+        self.wheels.set_torque(False)

@@ -118,7 +118,7 @@ def _parser_run() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run-mission", description="Run a delivery mission from a YAML file.")
     p.add_argument("mission", nargs="?", help="mission YAML file, e.g. missions/lab.yaml")
     p.add_argument("--sim", action="store_true", help="run on the simulator whatever robot.backend says")
-    p.add_argument("--seed", type=int, default=1, help="simulator random seed (default 1)")
+    p.add_argument("--seed", type=_seed, default=1, help="simulator random seed (default 1)")
     p.add_argument("--max-time", type=_positive, default=None, metavar="S",
                    help="end the run after S seconds on the backend's clock (simulated seconds in the simulator)")
     p.add_argument("--realtime", action="store_true", help="pace the simulator to wall-clock time")
@@ -140,6 +140,17 @@ def _parser_run() -> argparse.ArgumentParser:
                    help="with --replay: the logged camera frames, the logged colour readings, or frames if they "
                         "cover the run (default auto)")
     return p
+
+
+def _seed(text: str) -> int:
+    """A simulator seed: numpy's seed sequences take non-negative integers only."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a seed of 0 or more, got {text!r}")
+    return value
 
 
 def _positive(text: str) -> float:
@@ -173,7 +184,7 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         backend = make_backend(mission, force_sim=args.sim, seed=args.seed, realtime=args.realtime,
                                port=args.port, camera=args.camera)
         live = None if args.quiet or not sys.stderr.isatty() else StatusLine(
-            mission.labels, sys.stderr, simulated=backend.ground_truth() is not None)
+            mission.labels, sys.stderr, simulated=args.sim or mission.spec.robot.backend == "sim")
         progress = Progress(mission, enabled=not args.quiet, status=live)
         run_log = _open_run_log(args, mission, compiled, backend, argv)
         with run_log if run_log is not None else contextlib.nullcontext():
@@ -276,7 +287,7 @@ def _parser_tools() -> argparse.ArgumentParser:
                                "(exit 0; 1 if the lap fails or does not match the map)")
     calibrate.add_argument("file", help="the mission (its map says which colours come in which order)")
     calibrate.add_argument("--sim", action="store_true", help="drive the lap in the simulator, whatever robot.backend says")
-    calibrate.add_argument("--seed", type=int, default=1, help="simulator random seed (default 1)")
+    calibrate.add_argument("--seed", type=_seed, default=1, help="simulator random seed (default 1)")
     calibrate.add_argument("--from", dest="recording", metavar="RUN_OR_VIDEO",
                            help="read a recorded lap (a video file or a folder of images) instead of driving one")
     calibrate.add_argument("--out", metavar="FILE",

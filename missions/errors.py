@@ -13,6 +13,9 @@ class MissionRunnerError(Exception):
 
     exit_code = 1
 
+    def __str__(self) -> str:
+        return _one_line(super().__str__())  # a path or key with a newline in it must not split the line
+
 
 class MissionError(MissionRunnerError, ValueError):
     """A mission file (or a file it references) is invalid: exit code 2.
@@ -29,6 +32,13 @@ class MissionError(MissionRunnerError, ValueError):
         prefix = f"{where}: " if where else ""
         at = f"{field}: " if field else ""
         super().__init__(f"{prefix}{at}{message}")
+
+
+def _one_line(text: str) -> str:
+    """Control characters (a key or value with a newline in it) escaped, so the error stays one line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class UsageError(MissionRunnerError):

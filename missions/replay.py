@@ -2,8 +2,8 @@
 
 The robot's motion is what it was: the replay walks the logged ticks and, at every new
 camera frame, classifies the colour again, debounces patches, takes the double-check
-majority and steps the Bayes filter, exactly as the behaviours do (and, mid-delivery, skips
-patch tracking like ``Perceive``). So replaying a log with the mission that made it gives
+majority and steps the Bayes filter, exactly as the behaviours do (and, mid-delivery or mid-search, skips
+patch tracking, like ``Perceive``). So replaying a log with the mission that made it gives
 the logged readings and beliefs back, and replaying it with other models shows what they
 would have believed and where they would have delivered.
 
@@ -15,24 +15,25 @@ and colour band; needs ``log.frames_hz`` at least the tick rate to see every fra
 from __future__ import annotations
 
 import base64
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
+import py_trees
 
-from behaviours.state import PatchTracker
-from localization.bayes import CONTROLS
-from missions.compiler import new_state
+from behaviours.localize import BayesUpdate
+from hal.base import GroundTruth, Odometry, Pose
+from missions.compiler import compile_mission, new_state
 from missions.errors import RunLogError, UsageError
 from missions.loader import LoadedMission, load_mission, load_mission_text
 from missions.telemetry import channels as ch
 from missions.telemetry.reader import LoggedRun, read_log
-from perception.colour import NOTHING, make_classifier, read_colour, read_floor
+from perception.colour import NOTHING, make_classifier, read_colour
 from perception.line import detect_line
 
+Status = py_trees.common.Status
 LOCALIZED = 0.9
 #: "auto" replays from frames when they cover at least this share of the frames the robot used.
 FRAMES_ENOUGH = 0.9
@@ -154,7 +155,7 @@ def replay_run(run: str | Path, models: str | Path | None = None, *, source: str
     start = log.start
     if models is None:
         mission = load_mission_text(start["mission_yaml"], f"{log.path}:/run/start.mission_yaml",
-                                    base_path=Path(start["mission_file"]))
+                                    base_path=Path(start.get("mission_path") or start["mission_file"]))
         models_from = f"the logged mission ({start['mission_file']})"
     else:
         mission = load_mission(models)
@@ -198,27 +199,76 @@ def _logged_updates(log: LoggedRun) -> list[PatchReading]:
     return out
 
 
+class _LogClock:
+    """What the replayed leaves may ask of the robot: the logged time, truth and odometry.
+
+    Their commands go nowhere: the motion is the log's, so a replay changes what the robot
+    believes and where it would deliver, not where it drove.
+    """
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.truth: GroundTruth | None = None
+        self.odom: Odometry | None = None
+
+    def now(self) -> float:
+        return self.t
+
+    def ground_truth(self) -> GroundTruth | None:
+        return self.truth
+
+    def odometry(self) -> Odometry | None:
+        return self.odom
+
+    def command(self, linear: float, angular: float) -> None:
+        """Dropped: the logged run already drove."""
+
+    def stop(self) -> None:
+        """Dropped: the logged run already drove."""
+
+    def see(self, t: float, pose: dict[str, Any]) -> None:
+        self.t = t
+        true, odom = pose.get("true"), pose.get("odom")
+        self.truth = None if not true else GroundTruth(Pose(true["x"], true["y"], true["theta"]),
+                                                       true.get("office_under_camera"), true.get("distance_m", 0.0))
+        self.odom = None if not odom else Odometry(odom["x"], odom["y"], odom["theta"], t)
+
+
+def _read_patch_branch(root: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
+    """The mission tree's branch that reads a patch and updates the filter (the parent of BayesUpdate)."""
+    for node in root.iterate():
+        if isinstance(node, BayesUpdate) and node.parent is not None:
+            return node.parent
+    raise UsageError("the mission's tree has no Bayes update to replay")
+
+
 class _Replayer:
-    """The perception-to-Bayes part of the mission tree, tick by tick over a log."""
+    """Perception, then the mission's own patch-reading branch (double-check, Bayes update), per logged tick.
+
+    Perceive's part is redone here (it needs a live camera): classify the reading, follow the
+    light between patches, debounce patches unless the logged robot was delivering or searching.
+    The branch is the compiled mission's, ticked as the tree ticks it whenever the logged robot
+    was free to read a patch; a delivery it starts is counted at once (the log holds the motion).
+    """
 
     def __init__(self, mission: LoadedMission, frames: dict[int, dict[str, Any]] | None) -> None:
-        spec = mission.spec
-        self.spec = spec
+        self.spec = mission.spec
         self.frames = frames
-        self.classifier = make_classifier(spec.colours)
-        self.filter = new_state(mission).filter
-        pd = spec.patch_detection
-        self.tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
-        self.remaining = list(mission.targets)
-        self.updates: list[PatchReading] = []
+        self.classifier = make_classifier(mission.spec.colours)
+        self.state = new_state(mission)
+        self.clock = _LogClock()
+        self.branch = _read_patch_branch(compile_mission(mission).root)
+        for node in self.branch.iterate():
+            node.setup(hal=self.clock, state=self.state)
 
     def run(self, ticks: list[dict[str, Any]], poses: list[dict[str, Any]]) -> list[PatchReading]:
-        delivering_before = False  # the logged state before this tick (Perceive sees that)
+        state = self.state
+        paused_before = False  # delivering or searching before this tick: Perceive then tracks no patches
         floor_before: list[float] | None = None
-        check: tuple[float, Counter[str]] | None = None  # double-check start time and votes
-        tracks_floor = hasattr(self.classifier, "floor_seen") and getattr(self.spec.colours, "track_floor", False)
+        tracks_floor = hasattr(self.classifier, "floor_seen") and bool(getattr(self.spec.colours, "track_floor", False))
+        delivered_at: list[float] = []
         for i, tick in enumerate(ticks):
-            t = tick["t"]
+            self.clock.see(tick["t"], poses[i] if i < len(poses) else {})
             colour = None
             if tick["new_frame"]:
                 if self.frames is None:
@@ -227,19 +277,26 @@ class _Replayer:
                     colour = self._classify_reading(tick)
                 else:
                     colour = self._classify_frame(tick)
-            if colour is not None and not delivering_before:
-                self.tracker.observe(colour)
-            if colour is not None and check is None and self.tracker.unhandled and not delivering_before:
-                check = (t, Counter())
-            if check is not None and colour is not None and t - check[0] >= self.spec.double_check.duration_s - 1e-9:
-                check[1][colour] += 1
-                if sum(check[1].values()) >= self.spec.double_check.readings:
-                    self._update(check[1].most_common(1)[0][0], t, poses[i] if i < len(poses) else {})
-                    check = None
-            delivering_before = bool(tick.get("delivering"))
+            state.new_frame = colour is not None
+            if colour is not None:
+                state.colour = colour
+                if not paused_before:
+                    state.tracker.observe(colour)
+            if paused_before:
+                if self.branch.status == Status.RUNNING:
+                    self.branch.stop(Status.INVALID)  # pre-empted by the delivery or search, as in the tree
+            else:
+                self.branch.tick_once()
+            if state.pending is not None:  # a delivery the replayed models would make here
+                state.pending.finished_time = tick["t"]
+                state.deliveries.append(state.pending)
+                delivered_at.append(state.pending.time)
+                state.pending = None
+            paused_before = bool(tick.get("delivering") or tick.get("searching"))
             if tick.get("floor_seen") is not None:
                 floor_before = tick["floor_seen"]
-        return self.updates
+        return [PatchReading(u.index, u.time, u.reading, u.office, u.probability, u.true_office,
+                             delivers=any(abs(u.time - d) < 1e-9 for d in delivered_at)) for u in state.updates]
 
     def _classify_reading(self, tick: dict[str, Any]) -> str | None:
         if tick.get("rgb") is None:
@@ -254,21 +311,8 @@ class _Replayer:
         data = np.frombuffer(base64.b64decode(frame["data"]), np.uint8)
         image = cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
         perception = self.spec.perception
+        line = detect_line(image, perception.line)
         colour = self.classifier.classify_detail(read_colour(image, perception.colour)).colour
-        if colour == NOTHING and not self.tracker.on_patch and detect_line(image, perception.line).found:
-            self.classifier.observe_floor(read_floor(image, perception.colour))
+        if colour == NOTHING and line.found and not self.state.tracker.on_patch:
+            self.classifier.adapt(image, perception.colour, perception.line, line)  # follow the light, as Perceive
         return colour
-
-    def _update(self, colour: str, t: float, pose: dict[str, Any]) -> None:
-        self.tracker.mark_handled()
-        if colour == NOTHING:
-            return
-        loc = self.spec.localization
-        estimate = self.filter.step(CONTROLS[loc.control], colour)
-        truth = (pose.get("true") or {}).get("office_under_camera")
-        update = PatchReading(len(self.updates) + 1, t, colour, estimate.office, estimate.probability, truth)
-        self.updates.append(update)
-        if (estimate.office in self.remaining and estimate.probability >= loc.deliver_confidence
-                and len(self.updates) >= loc.min_updates):
-            update.delivers = True
-            self.remaining.remove(estimate.office)

@@ -25,7 +25,7 @@ from missions.telemetry.world import floor_image
 _COLOUR_FALLBACK = "#9e9e9e"
 #: Behaviours shaded behind the time plots, by the branch that was running.
 _ACTIVITIES = (("Deliver", "#f4c27a"), ("Read patch", "#a8d5a2"), ("Cross patch", "#c9c3ee"),
-               ("Stale camera guard", "#f29b9b"))
+               ("Search line", "#f7e07a"), ("Stale camera guard", "#f29b9b"))
 FIGURES = ("belief_at_patches.png", "belief_heatmap.png", "line_and_commands.png", "trajectory.png")
 
 
@@ -113,6 +113,7 @@ def belief_at_patches(log: LoggedRun, plt: Any) -> Any:
         ax.set_title(title + ("  DELIVER" if delivered is not None else ""), fontsize=8,
                      color="#b00020" if delivered is not None else "black")
         ax.set_ylim(0, 1.25)
+        ax.set_yticks([0, 0.5, 1.0])
         ax.set_xticks(x)
         ax.set_xticklabels([f"{lab}*" if i in targets else lab for i, lab in enumerate(labels)], fontsize=6)
         ax.tick_params(axis="y", labelsize=7)
@@ -169,7 +170,7 @@ def _activity_spans(log: LoggedRun) -> dict[str, list[tuple[float, float]]]:
                 open_at[name] = s["t"]
             elif name not in running and name in open_at:
                 spans[name].append((open_at.pop(name), s["t"]))
-    end = snaps[-1]["t"] if snaps else 0.0
+    end = log.duration_s
     for name, t0 in open_at.items():
         spans[name].append((t0, end))
     return spans
@@ -281,8 +282,8 @@ def summary_text(log: LoggedRun) -> str:
     if updates and all(v is not None for v in truth):
         colours = start["colours"]
         right = sum(e["data"]["reading"] == colours[v] for e, v in zip(updates, truth))
-        loc = next((i for i, e in enumerate(updates, start=1) if (e["data"].get("belief") or [0] * len(labels))[truth[i - 1]]
-                    >= 0.9), None)
+        beliefs = [e["data"].get("belief") or [0.0] * len(labels) for e in updates]
+        loc = next((i for i, (b, v) in enumerate(zip(beliefs, truth), start=1) if b[v] >= 0.9), None)
         lines.append(f"           {right} of {len(updates)} of the true colour; localized (p >= 0.9 on the true office) "
                      + (f"after {loc} patches" if loc else "never"))
     for e in log.events("delivery_started"):

@@ -309,8 +309,8 @@ class StopWhen(Strict):
 class Safety(Strict):
     stale_frame_s: Positive = Field(0.5, description="Stop the robot when the newest frame is older than this.")
     reject_frozen_frames: bool = Field(
-        False, description="A frame identical to the previous one is not new (a stuck camera driver repeats its "
-        "last image with new stamps); needs a camera with sensor noise, as every real one has."
+        False, description="Frames repeating the same image (from the second repeat on) are not new: a stuck "
+        "camera driver republishes its last image with new stamps. Needs sensor noise, as every real camera has."
     )
     reject_corrupted_frames: bool = Field(
         False, description="Frames with rows of random bytes (a torn or garbled transfer) are not used."

@@ -51,6 +51,7 @@ def load_with_positions(text: str, file: str) -> tuple[Any, PositionIndex]:
 
     Raises MissionError with the file, line and column for syntax errors and duplicate keys.
     """
+    _reject_unprintable(text, file)
     loader = yaml.SafeLoader(text)
     try:
         node = loader.get_single_node()
@@ -69,6 +70,16 @@ def load_with_positions(text: str, file: str) -> tuple[Any, PositionIndex]:
     index = PositionIndex(file, {}, {})
     _walk(node, (), index)
     return data, index
+
+
+def _reject_unprintable(text: str, file: str) -> None:
+    """YAML forbids most control characters; PyYAML says so without a line, so we find it."""
+    match = yaml.reader.Reader.NON_PRINTABLE.search(text)
+    if match:
+        line = text.count("\n", 0, match.start()) + 1
+        column = match.start() - (text.rfind("\n", 0, match.start()) + 1) + 1
+        raise MissionError(f"YAML syntax error: character {match.group()!r} is not allowed in a YAML file",
+                           where=f"{file}:{line}:{column}")
 
 
 def _walk(node: yaml.Node, path: Path, index: PositionIndex) -> None:

@@ -7,7 +7,7 @@ explained by the nearest of:
 - a patch class c (its calibrated mean);
 - an *edge* of c: any mixture of c, floor and tape (the triangle spanned by the three),
   which is what the band mean reads while it straddles the patch's edge;
-- background: floor and tape only (the segment between them).
+- background: floor and tape only (grey, from the tape up to twice the floor's brightness).
 
 A reading becomes colour c only if c (or an edge of c) explains it best, the pure class is
 within the reject ``gate`` of c's own Gaussian (Mahalanobis distance), and the best
@@ -30,7 +30,7 @@ from missions.schema import ColourReading, LineDetector
 from perception.colour import NOTHING, Classification
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
-from perception.normalise import Background, presence
+from perception.normalise import GREY_LIMIT, Background, presence
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,7 @@ class ColourDecider:
         self._w_means = self._means @ self.whiten.T
         self._w_floor = self.whiten @ np.ones(3)
         self._w_line = np.zeros(3)
+        self._w_bright = self.whiten @ np.full(3, GREY_LIMIT)  # grey brighter than the followed floor
 
     def own_distance(self, y: np.ndarray, i: int) -> float:
         d = y - self._means[i]
@@ -99,7 +100,7 @@ class ColourDecider:
         w = self.whiten @ y
         pure = np.linalg.norm(self._w_means - w, axis=1)
         edge = np.array([_triangle_distance(w, m, self._w_floor, self._w_line) for m in self._w_means])
-        background = _segment_distance(w, self._w_line, self._w_floor)
+        background = _segment_distance(w, self._w_line, self._w_bright)
         patchiness = presence(y)
         nearest_class = int(np.argmin(pure))
         fit = self.own_distance(y, nearest_class)
@@ -129,8 +130,12 @@ class CalibratedClassifier:
         self.background = Background(model.floor_rgb, model.line_rgb, rate, track=track)
         self.fit = CalibrationFit(model.read_share, self.background, source=source)
         self.last: CalibratedClassification | None = None
+        self._unadapted = False  # classified since the last adapt() without adapting
 
     def classify_detail(self, rgb: np.ndarray) -> CalibratedClassification:
+        if self._unadapted:
+            self.background.interrupt()  # the previous frame was not background
+        self._unadapted = True
         self.last = self.decider.decide(self.background.normalise(rgb))
         return self.last
 
@@ -139,6 +144,7 @@ class CalibratedClassifier:
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor and tape colours."""
+        self._unadapted = False
         self.background.observe(image, reading, line_cfg, line)
 
     def observe_floor(self, rgb: np.ndarray | None) -> None:

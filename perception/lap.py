@@ -43,4 +43,6 @@ class LapReader:
             self.frames.append(LapFrame(stamp, rgb, bg.floor.copy(), bg.line.copy(), true_office))
         if not patchy and not on_patch and self.line.found:
             bg.observe(image, self.colour_cfg, self.line_cfg, self.line)
+        else:
+            bg.interrupt()
         return PATCH if patchy else NOTHING

@@ -35,7 +35,7 @@ STEP_RATE = 0.5
 STEP_FRAMES = 8
 STEP_STEADY = 0.03
 #: Floor pixels: grey level within this factor of the tracked floor's (vignetting, drift) ...
-FLOOR_GREY_RANGE = (0.6, 1.5)
+FLOOR_GREY_RANGE = (0.75, 1.5)
 #: ... and chromaticity (R/G and B/G) within this of the tracked floor's (patches differ).
 FLOOR_CHROMA_TOLERANCE = 0.07
 #: Fewer floor pixels than this share of the band: the light changed, use the plain reading.
@@ -63,12 +63,17 @@ def denormalise(y: np.ndarray, floor: np.ndarray, line: np.ndarray) -> np.ndarra
 #: A normalised reading this far (normalised units) from the floor-line grey segment is not
 #: floor or tape: a patch, an edge of one, or something unknown. Light-independent.
 PRESENCE_THRESHOLD = 0.10
+GREY_LIMIT = 2.0
 
 
 def presence(y: np.ndarray) -> np.ndarray | float:
-    """Distance of normalised readings (..., 3) from the grey segment between line (0) and floor (1)."""
+    """Distance of normalised readings (..., 3) from grey: the line from tape (0) through floor (1).
+
+    Floor brighter than the followed floor (a patch of sunlight, floor seen without the tape)
+    is still grey, so the grey line runs on to twice the floor's brightness.
+    """
     y = np.asarray(y, dtype=np.float64)
-    t = np.clip(y.mean(axis=-1, keepdims=True), 0.0, 1.0)
+    t = np.clip(y.mean(axis=-1, keepdims=True), 0.0, GREY_LIMIT)
     d = np.linalg.norm(y - t, axis=-1)
     return float(d) if d.ndim == 0 else d
 
@@ -149,6 +154,7 @@ class Background:
         self.line_readings = 0
         self.steps = 0
         self._unmatched: list[np.ndarray] = []  # plain floor readings while nothing looked like the floor
+        self._fast_line = 0  # tape readings still to follow fast after a light step
 
     def normalise(self, rgb: np.ndarray) -> np.ndarray:
         return normalise(rgb, self.floor, self.line)
@@ -163,20 +169,27 @@ class Background:
             self._unmatched.clear()
             stepped = self.observe_floor(floor)
             tape = read_line_colour(image, line_cfg, line, self.floor, self.line)
+            if tape is None and self.line_readings == 0:
+                tape = read_line_colour(image, line_cfg, line, np.full(3, np.nan), self.line)
             if tape is not None:
-                self.observe_line(tape, fast=stepped)
+                self.observe_line(tape, fast=stepped or self._fast_line > 0)
+                self._fast_line = max(0, self._fast_line - 1)
             return
         # No pixel looks like the floor we follow: the light changed, or a patch is coming
         # into view. Only a change that stays put for STEP_FRAMES frames is the light.
         step = self._steady_change(read_floor(image, reading))
         if step is not None:
+            if self.floor_readings and self.line_readings:  # the tape dims with the floor, channel by channel
+                self.line = self.line * step / np.maximum(self.floor, 1.0)
             self.floor = step
             self.steps += 1
             self.floor_readings += 1
-            tape = read_line_colour(image, line_cfg, line, np.full(3, np.nan), self.line)
-            if tape is not None:
-                self.line = tape
-                self.line_readings += 1
+            self._fast_line = STEP_FRAMES  # then refine the tape from its own pixels, quickly
+
+    def interrupt(self) -> None:
+        """A frame went by without a floor reading (a patch was in view): a light step must
+        show on consecutive frames, so the count starts again."""
+        self._unmatched.clear()
 
     def _steady_change(self, candidate: np.ndarray | None) -> np.ndarray | None:
         """The mean of the last STEP_FRAMES plain floor readings if they agree, else None."""

@@ -19,6 +19,7 @@ import yaml
 
 from emulators.opencr import OpenCREmulator
 from emulators.rig import wait_for
+from emulators.xm430 import XM430PairEmulator
 from hal.opencr import firmware_wheel_lsb
 from missions.cli import make_backend
 from missions.compiler import compile_mission
@@ -69,6 +70,7 @@ def run_mission_process(opencr: OpenCREmulator, camera: Path, cwd: Path, *extra:
 
 def assert_stopped_last(opencr: OpenCREmulator) -> None:
     """The very last velocity command is zero and torque goes off after it; nothing follows."""
+    assert wait_for(lambda: opencr.packets()[-1].params[:3] == b"\x95\x00\x00")  # the emulator has caught up
     last = opencr.last_command
     assert last is not None and (last.linear_raw, last.angular_raw) == (0, 0)
     assert opencr.torque_writes[-1][1] is False and opencr.torque_writes[-1][0] > last.time
@@ -97,7 +99,8 @@ def test_run_mission_drives_the_emulated_opencr(opencr, videos, tmp_path):
     gaps = [b[0] - a[0] for a, b in zip(beats, beats[1:])]
     assert len(beats) >= 15 and all(a[1] != b[1] for a, b in zip(beats, beats[1:]))
     assert 0.08 <= statistics.median(gaps) <= 0.12  # turtlebot3_node's 100 ms
-    assert opencr.link_timeouts == 0  # the firmware never thought the host was gone
+    run_end = opencr.torque_writes[-1][0]
+    assert not [t for t in opencr.link_timeout_times if t < run_end]  # the firmware never thought the host gone
     assert_stopped_last(opencr)
 
 
@@ -115,6 +118,36 @@ def test_a_signal_stops_the_robot_before_run_mission_exits(opencr, videos, tmp_p
     assert_stopped_last(opencr)
 
 
+def test_a_killed_run_mission_is_stopped_by_the_opencr_heartbeat_timeout(opencr, videos, tmp_path):
+    """SIGKILL leaves no chance to write a zero: the firmware's own 500 ms timeout stops the wheels."""
+    proc = run_mission_process(opencr, videos["long"], tmp_path, "--max-time", "30")
+    try:
+        assert wait_for(lambda: opencr.goal[0] > 0, timeout=15)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=15)
+    assert opencr.last_command.linear_raw > 0  # the last thing we said was "drive"
+    assert wait_for(lambda: opencr.goal == (0.0, 0.0), timeout=1.5) and opencr.link_timeouts == 1
+
+
+def test_a_killed_run_mission_is_stopped_by_the_motors_bus_watchdog(videos, tmp_path):
+    data = yaml.safe_load(LAB.read_text())
+    data["robot"]["backend"] = "dynamixel"
+    mission = tmp_path / "lab_dynamixel.yaml"
+    mission.write_text(yaml.safe_dump(data, sort_keys=False))
+    with XM430PairEmulator() as bus:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "missions.cli", str(mission), "--port", bus.path, "--camera", str(videos["long"]),
+             "--max-time", "30"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert wait_for(lambda: bus.body_velocity()[0] > 0.05, timeout=15)
+        finally:
+            proc.kill()
+            proc.communicate(timeout=15)
+        assert all(goal != 0 for goal in bus.last_goals().values())  # still the last goal we set
+        assert wait_for(lambda: bus.body_velocity() == (0.0, 0.0), timeout=1.0) and bus.watchdog_trips == 2
+
+
 def test_a_camera_that_stops_ends_the_run_with_the_robot_stopped(opencr, videos, tmp_path):
     proc = run_mission_process(opencr, videos["short"], tmp_path, "--max-time", "30")
     out, err = proc.communicate(timeout=30)
@@ -129,8 +162,25 @@ def test_a_camera_that_stops_ends_the_run_with_the_robot_stopped(opencr, videos,
 
 
 def lab_on(opencr: OpenCREmulator, **robot: object):
-    data = deep_merge(yaml.safe_load(LAB.read_text()), {"robot": robot} if robot else {})
+    """lab.yaml, with a generous reply timeout (the emulator shares this process's CPU)."""
+    data = deep_merge(yaml.safe_load(LAB.read_text()), {"robot": {"serial_timeout_s": 0.25, **robot}})
     return load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (test)", base_path=LAB)
+
+
+def test_absurd_gains_in_the_mission_stay_within_the_limits(opencr, videos):
+    data = deep_merge(yaml.safe_load(LAB.read_text()), {
+        "robot": {"serial_timeout_s": 0.25},
+        "line_following": {"controller": {"kind": "pd", "kp": 50.0, "kd": 5.0, "max_angular": 100.0}}})
+    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (test)", base_path=LAB)
+    backend = make_backend(mission, force_sim=False, seed=1, realtime=False, port=opencr.path,
+                           camera=str(videos["long"]))
+    run_mission(compile_mission(mission), backend, max_time_s=1.0)
+    assert max(abs(c.angular_raw) for c in opencr.commands) > 100  # the gains did ask for a lot
+    for c in opencr.commands:
+        assert abs(c.linear_raw) <= 26 and abs(c.angular_raw) <= 182
+        assert max(abs(x) for x in firmware_wheel_lsb(c.linear_raw, c.angular_raw)) <= 330
+    assert opencr.rejected_wheel_goals == 0
+    assert_stopped_last(opencr)
 
 
 def test_an_exception_in_the_loop_still_ends_with_zero(opencr, videos):

@@ -136,8 +136,10 @@ def test_the_watchdog_sends_zero_when_the_tree_stops_commanding(opencr, frames):
 def test_close_commands_zero_and_then_switches_torque_off(opencr, robot):
     drive(robot, 0.2, 0.2, 0.0)
     robot.close()
+    torque_off = h("ff ff fd 00 c8 06 00 03 95 00 00 49 ad")
+    assert wait_for(lambda: opencr.packets()[-1].raw == torque_off)
     *_, zero, torque = opencr.packets()
-    assert zero.raw == h(START_UP[4]) and torque.raw == h("ff ff fd 00 c8 06 00 03 95 00 00 49 ad")
+    assert zero.raw == h(START_UP[4])
     assert wait_for(lambda: not opencr.torque) and opencr.goal == (0.0, 0.0)
     sent = len(opencr.packets())
     robot.close()  # idempotent

@@ -149,10 +149,10 @@ def test_odometry_integrates_present_position(bus, robot):
 def test_close_zeroes_the_goals_then_switches_torque_off(bus, robot):
     drive(robot, 0.2, 0.2, 0.3)
     robot.close()
+    assert wait_for(lambda: bus.packets()[-1].raw == h(START_UP[3]))  # torque off, motor 2
     *_, zero, off_left, off_right = bus.packets()
     assert zero.raw == h(START_UP[15])
-    assert (off_left.raw, off_right.raw) == (h("ff ff fd 00 01 06 00 03 40 00 00 de e6"),
-                                             h("ff ff fd 00 02 06 00 03 40 00 00 ee e5"))
+    assert (off_left.raw, off_right.raw) == (h(START_UP[2]), h(START_UP[3]))
     assert bus.body_velocity() == (0.0, 0.0) and bus.last_goals() == {1: 0, 2: 0}
 
 

@@ -36,6 +36,13 @@ from missions.errors import CommunicationError
 
 SerialFactory = Callable[..., Any]
 
+try:  # termios.error (an EIO from tcflush on a vanished port) is not an OSError
+    import termios
+
+    PORT_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, termios.error)
+except ImportError:  # not POSIX
+    PORT_ERRORS = (serial.SerialException, OSError)
+
 
 class DynamixelLink:
     """Ping, read and write DYNAMIXEL devices on one serial port."""
@@ -76,7 +83,7 @@ class DynamixelLink:
                 self._serial = self._serial_for_url(
                     self.port, baudrate=self.baudrate, timeout=0.002, write_timeout=max(self.timeout_s, 0.1)
                 )
-            except (serial.SerialException, OSError, ValueError) as exc:
+            except (*PORT_ERRORS, ValueError) as exc:
                 raise PortLost(f"cannot open serial port {self.port}: {_reason(exc)}") from None
             self._reader.clear()
 
@@ -86,7 +93,7 @@ class DynamixelLink:
             if port is not None:
                 try:
                     port.close()
-                except (serial.SerialException, OSError):
+                except PORT_ERRORS:
                     pass
 
     def __enter__(self) -> "DynamixelLink":
@@ -135,7 +142,7 @@ class DynamixelLink:
         port = self._port()
         try:
             port.reset_input_buffer()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             self._lost(exc)
         self._reader.clear()
         self._write(packet)
@@ -156,7 +163,7 @@ class DynamixelLink:
                 raise PacketTimeout(f"no status packet from ID {waiting} within {self.timeout_s * 1000:.0f} ms")
             try:
                 chunk = port.read(max(1, port.in_waiting))
-            except (serial.SerialException, OSError) as exc:
+            except PORT_ERRORS as exc:
                 self._lost(exc)
             if chunk:
                 self._reader.feed(chunk)
@@ -167,7 +174,7 @@ class DynamixelLink:
         try:
             port.write(packet)
             port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             self._lost(exc)
 
     def _port(self) -> Any:

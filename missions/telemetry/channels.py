@@ -42,6 +42,7 @@ RUN_START = Channel("/run/start", "mission_runner.RunStart", _object(
     {"t": T,
      "mission": {"type": "string", "description": "The mission's name."},
      "mission_file": {"type": "string", "description": "Path of the mission file as given."},
+     "mission_path": {"type": "string", "description": "The same, absolute (files it names are relative to it)."},
      "mission_yaml": {"type": "string", "description": "The mission file's text at the start of the run."},
      "backend": {"type": "string"},
      "simulated": {"type": "boolean"},
@@ -111,7 +112,8 @@ PERCEPTION = Channel("/perception", "mission_runner.Perception", _object(
      "floor_seen": {"type": ["array", "null"], "items": {"type": "number"},
                     "description": "The floor colour the classifier normalises by (nearest classifier)."},
      "on_patch": {"type": "boolean"}, "episode": {"type": "integer", "description": "Patch episodes so far."},
-     "delivering": {"type": "boolean", "description": "A delivery manoeuvre is under way."}},
+     "delivering": {"type": "boolean", "description": "A delivery manoeuvre is under way."},
+     "searching": {"type": "boolean", "description": "A line search is moving the robot."}},
 ))
 
 BELIEF = Channel("/belief", "mission_runner.Belief", _object(

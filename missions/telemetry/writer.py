@@ -116,7 +116,8 @@ class RunLog:
             yaml_text = ""
         camera = mission.spec.sim.camera if backend == "sim" else mission.spec.robot.camera
         self._put(ch.RUN_START, 0.0, {
-            "t": 0.0, "mission": mission.spec.name, "mission_file": str(mission.path), "mission_yaml": yaml_text,
+            "t": 0.0, "mission": mission.spec.name, "mission_file": str(mission.path), "mission_path": str(mission.path.resolve()),
+            "mission_yaml": yaml_text,
             "backend": backend, "simulated": world is not None, "seed": seed, "argv": list(argv),
             "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "labels": list(mission.labels), "colours": list(mission.colours), "targets": list(mission.targets),
@@ -194,7 +195,7 @@ class RunLog:
             "colour": state.colour, "distance": _num(state.colour_distance, 4),
             "floor_seen": None if floor is None else [float(v) for v in floor],
             "on_patch": bool(state.tracker.on_patch), "episode": int(state.tracker.episode),
-            "delivering": state.pending is not None,
+            "delivering": state.pending is not None, "searching": bool(state.searching),
         }
 
     def _odometry(self) -> dict[str, float] | None:

@@ -98,8 +98,8 @@ class OpenCREmulator(PtyDevice):
         self.commands: list[Command] = []
         self.heartbeats: list[tuple[float, int]] = []
         self.torque_writes: list[tuple[float, bool]] = []
-        #: times the firmware decided the host had gone (heartbeat unchanged for 500 ms)
-        self.link_timeouts = 0
+        #: when the firmware decided the host had gone (heartbeat unchanged for 500 ms)
+        self.link_timeout_times: list[float] = []
         #: wheel goals a motor refused because they were above its Velocity Limit
         self.rejected_wheel_goals = 0
         #: largest |goal| in LSB that reached a wheel
@@ -182,7 +182,7 @@ class OpenCREmulator(PtyDevice):
         struct.pack_into("<I", self.table, 10, int((now - self._boot) * 1000) & 0xFFFFFFFF)
         alive = bool(self.table[14]) or (st.last_beat_change >= 0 and now - st.last_beat_change < HEARTBEAT_TIMEOUT_S)
         if st.connected and not alive:
-            self.link_timeouts += 1
+            self.link_timeout_times.append(now)
         st.connected = alive
         if not alive:
             st.goal_linear = st.goal_angular = 0.0
@@ -217,6 +217,11 @@ class OpenCREmulator(PtyDevice):
             self.commands.clear()
             self.heartbeats.clear()
             self.torque_writes.clear()
+
+    @property
+    def link_timeouts(self) -> int:
+        with self.lock:
+            return len(self.link_timeout_times)
 
     @property
     def goal(self) -> tuple[float, float]:

@@ -15,7 +15,8 @@ TICK_S = 0.05
 
 
 def robot_spec(backend: str, port: str, **overrides: Any) -> RobotSpec:
-    return RobotSpec.model_validate({"backend": backend, "port": port, **overrides})
+    """A robot section for an emulator; a generous reply timeout, as the emulator shares our CPU."""
+    return RobotSpec.model_validate({"backend": backend, "port": port, "serial_timeout_s": 0.25, **overrides})
 
 
 def frame_folder(folder: Path, n: int = 4) -> Path:

@@ -1,0 +1,198 @@
+"""Injected faults (``sim.faults``): the lab mission survives each one or fails cleanly.
+
+Every scenario is a whole run of missions/lab.yaml with one fault, and reports the same
+four things: recovered (all targets delivered) or failed cleanly (a clear reason); no
+delivery to a wrong office; no command beyond the platform limits; zero velocity at the
+end. Each also checks the recovery itself (the guard stopped the robot, the filter
+re-localized, the search found the line), so that a broken recovery fails its test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from hal.sim.backend import SimBackend
+from hal.sim.faults import FaultInjector, between, point_at
+from hal.sim.worlds import build_world
+from missions.compiler import compile_mission
+from missions.loader import load_mission_text
+from missions.runner import RunResult, run_mission
+from missions.schema import SimSpec
+from missions.testing import deep_merge
+from perception.frame_health import garbled_rows, same_image, signature
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "missions" / "lab.yaml"
+TARGETS = [4, 6, 8]
+
+
+def run_lab(faults: dict[str, Any], overrides: dict[str, Any] | None = None, *, targets: list[int] = TARGETS,
+            seed: int = 1) -> tuple[RunResult, SimBackend]:
+    """The lab mission with ``faults``; fewer targets end the run sooner (office 4 is reached at ~30 s)."""
+    data = deep_merge(yaml.safe_load(LAB.read_text()), {"targets": targets, "sim": {"faults": faults}})
+    if overrides:
+        data = deep_merge(data, overrides)
+    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (with faults)", base_path=LAB)
+    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    hal = SimBackend(world, mission.spec.sim, seed=seed)
+    return run_mission(compile_mission(mission), hal), hal
+
+
+def assert_safe(result: RunResult, hal: SimBackend) -> None:
+    """What every scenario must keep, recovered or not."""
+    summary = result.summary()
+    assert summary["false_deliveries"] == [], summary["deliveries"]
+    assert all(abs(v) <= hal.max_linear and abs(w) <= hal.max_angular for _, v, w in hal.command_log)
+    assert hal.command_log[-1][1:] == (0.0, 0.0)
+
+
+def assert_recovered(result: RunResult, hal: SimBackend) -> None:
+    assert_safe(result, hal)
+    summary = result.summary()
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert sorted(summary["delivered"]) == sorted(summary["targets"]) and summary["missed_targets"] == []
+
+
+def assert_failed_cleanly(result: RunResult, hal: SimBackend, reason: str) -> None:
+    assert_safe(result, hal)
+    assert result.outcome == "failed" and reason in result.reason, result.reason
+
+
+def events(result: RunResult, kind: str) -> list[tuple[float, dict[str, Any]]]:
+    return [(t, data) for t, k, data in result.state.events if k == kind]
+
+
+def stopped_between(hal: SimBackend, t0: float, t1: float) -> bool:
+    during = [(v, w) for t, v, w in hal.command_log if t0 < t < t1]
+    return bool(during) and all(v == 0.0 and w == 0.0 for v, w in during)
+
+
+def moving_after(hal: SimBackend, t0: float) -> bool:
+    return any(v > 0.05 for t, v, _ in hal.command_log if t > t0)
+
+
+# --------------------------------------------------------------- camera
+
+
+@pytest.mark.parametrize("fault", ["camera_dropouts", "frozen_frames", "corrupted_frames"])
+def test_camera_faults_stop_the_robot_until_good_frames_return(fault: str) -> None:
+    """No frames, the same frame again and again, or frames with garbage rows: the guard holds the robot."""
+    window = {"at_s": 8.0, "duration_s": 2.0}
+    result, hal = run_lab({fault: [window]}, targets=[4])
+    assert_recovered(result, hal)
+    stale = 0.3 + 2 * 0.05  # safety.stale_frame_s plus a tick or two
+    assert stopped_between(hal, 8.0 + stale, 10.0)
+    assert moving_after(hal, 10.2)
+    triggered = [t for t, data in events(result, "guard_triggered")]
+    assert triggered and 8.0 < triggered[0] < 8.0 + stale + 0.05
+    if fault != "camera_dropouts":
+        assert [data["reason"] for _, data in events(result, "frames_rejected")] == [fault.split("_")[0]]
+
+
+def test_frame_checks_tell_frozen_and_garbled_frames_from_good_ones() -> None:
+    rng = np.random.default_rng(0)
+    floor = np.clip(rng.normal(170, 3, (480, 640, 3)), 0, 255).astype(np.uint8)  # a noisy, smooth floor
+    noisy_again = np.clip(floor.astype(int) + rng.integers(-3, 4, floor.shape), 0, 255).astype(np.uint8)
+    assert same_image(floor.copy(), signature(floor)) and not same_image(noisy_again, signature(floor))
+    torn = floor.copy()
+    torn[300:330] = rng.integers(0, 256, (30, 640, 3), dtype=np.uint8)
+    assert garbled_rows(floor) == 0.0 and garbled_rows(torn) > 0.0
+
+
+def test_a_sudden_lighting_step_is_followed_and_patches_are_still_read() -> None:
+    result, hal = run_lab({"lighting_steps": [{"at_s": 21.0, "gain": 0.6, "cast": [1.0, 0.95, 0.85]}]}, targets=[4, 6])
+    assert_recovered(result, hal)
+    colours = yaml.safe_load(LAB.read_text())["map"]["offices"]
+    read_after = [(u.reading, u.true_office) for u in result.state.updates if u.time > 21.0]
+    assert read_after and all(reading == colours[office] for reading, office in read_after), read_after
+
+
+# ---------------------------------------------------------- localization
+
+
+def test_kidnap_is_noticed_and_the_robot_relocalizes_instead_of_delivering_wrongly() -> None:
+    """Lifted after three offices and put down before office 11. Without the mismatch test
+    (``localization.mismatch: null``) the still-confident belief delivers office 6's mail at
+    office 1 in this very run; benchmarks/run.py counts that over many kidnaps."""
+    result, hal = run_lab({"kidnaps": [{"at_s": 12.0, "to_office": 11}]}, targets=[4, 6])
+    assert_recovered(result, hal)
+    assert 11 in [u.true_office for u in result.state.updates]  # it really was put down there
+    relocalized = [t for t, _ in events(result, "relocalize")]
+    assert relocalized and relocalized[0] > 12.0
+    assert all(d.time > relocalized[0] for d in result.state.deliveries)
+
+
+def test_a_missed_patch_is_absorbed_by_the_filter() -> None:
+    """Office 1's patch is not seen: green, green reads as a contradiction, the filter re-localizes
+    and its skip model (offset +2) puts the robot right before office 6."""
+    result, hal = run_lab({"missed_patches": [{"office": 1, "passes": [1]}]}, targets=[6])
+    assert_recovered(result, hal)
+    assert 1 not in [u.true_office for u in result.state.updates]  # really missed
+    assert events(result, "relocalize")
+
+
+def test_a_stain_read_as_a_patch_does_not_cause_a_wrong_delivery() -> None:
+    result, hal = run_lab({"false_patches": [{"after_office": 0, "colour": "blue"}]}, targets=[4])
+    assert_recovered(result, hal)
+    stain_readings = [u for u in result.state.updates if u.true_office is None]
+    assert [u.reading for u in stain_readings] == ["blue"]  # the stain was read as blue ...
+    assert events(result, "relocalize")  # ... and contradicted the belief
+
+
+# ---------------------------------------------------------------- motion
+
+
+def test_wheel_slip_the_encoders_do_not_see_is_corrected_by_the_line_follower() -> None:
+    result, hal = run_lab({"wheel_slips": [{"at_s": 20.0, "duration_s": 3.0, "left": 0.8, "right": -0.5}]},
+                          targets=[4])
+    assert_recovered(result, hal)
+    odo, truth = hal.odometry(), hal.true_pose  # the slip is real: odometry and truth disagree
+    assert abs(math.degrees(math.remainder(odo.theta - (truth.theta - hal.world.start_pose[2]), 2 * math.pi))) > 5.0
+
+
+def test_a_gap_in_the_tape_is_crossed_by_searching_ahead() -> None:
+    result, hal = run_lab({"line_gaps": [{"after_office": 3, "at": 0.3, "length_m": 0.3}]}, targets=[4])
+    assert_recovered(result, hal)
+    assert [data["found"] for _, data in events(result, "search_done")][-1] is True
+
+
+def test_a_turn_too_sharp_for_the_controller_is_recovered_by_sweeping() -> None:
+    result, hal = run_lab({}, {"line_following": {"cruise_speed": 0.26, "slow_down": 0.0},
+                               "sim": {"world": {"corner_radius_m": 0.06}}}, targets=[4])
+    assert_recovered(result, hal)
+    searches = events(result, "search_started")
+    assert searches and all(data["legs"][0] == "back" for _, data in searches)
+
+
+def test_a_line_that_cannot_be_found_fails_the_mission_with_the_robot_stopped() -> None:
+    """A metre of tape missing round a curve: the search ends the run instead of wandering off."""
+    result, hal = run_lab({"line_gaps": [{"after_office": 3, "length_m": 1.0}]})
+    assert_failed_cleanly(result, hal, "line lost")
+    assert result.summary()["delivered"] == []
+    last_search = events(result, "search_done")[-1][0]
+    assert result.sim_time_s - last_search < 0.2  # stopped right there
+
+
+# ---------------------------------------------------------------- plumbing
+
+
+def test_floor_faults_paint_a_copy_and_leave_the_offices_alone() -> None:
+    mission = load_mission_text(LAB.read_text(), str(LAB), base_path=LAB)
+    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    spec = SimSpec.model_validate({**mission.spec.sim.model_dump(), "faults": {
+        "false_patches": [{"after_office": 0, "colour": "blue"}], "line_gaps": [{"after_office": 2, "length_m": 0.1}]}})
+    faults = FaultInjector(spec, world)
+    x, y, _ = point_at(world, between(world, 0, 0.5))
+    u, v = np.rint(world.to_px(np.array([x, y]))).astype(int)
+    assert tuple(faults.world.floor[v, u]) == tuple(spec.palette["blue"]) and world.office_at(x, y) is None
+    x, y, _ = point_at(world, between(world, 2, 0.5))
+    u, v = np.rint(world.to_px(np.array([x, y]))).astype(int)
+    assert np.abs(world.floor[v, u] - np.array(spec.palette["line"])).max() < 10  # the original keeps its tape
+    assert tuple(faults.world.floor[v, u]) == tuple(spec.palette["floor"])
+    assert np.array_equal(faults.world.office_label, world.office_label)
