@@ -48,6 +48,8 @@ class RealRobot(Backend):
         #: Times the link dropped, and reconnects that succeeded (diagnostics, telemetry).
         self.link_drops = 0
         self.reconnects = 0
+        #: True once start() has succeeded (the robot was really there).
+        self.ran = False
         self._odometry: Odometry | None = None
         self._started = False
         self._closed = False
@@ -116,6 +118,7 @@ class RealRobot(Backend):
             self.watchdog.kick(False)
             self.watchdog.start()
             self._deadline = self.now()
+            self.ran = True
         except BaseException:
             self._started = True  # so close() releases whatever was acquired
             self.close()

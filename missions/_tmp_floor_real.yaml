@@ -68,7 +68,7 @@ perception:
       - 1.0
     smoothing_px: 9
     min_contrast: 40
-    max_chroma: 25
+    max_chroma: 40
   colour:
     band:
       rows:

@@ -67,10 +67,15 @@ class CalibrationFile(Strict):
     notes: list[str] = Field([], description="Anything unusual about the lap.")
 
     def to_model(self) -> ColourModel:
-        classes = {name: ClassModel(np.array(c.mean, dtype=np.float64), np.array(c.cov, dtype=np.float64),
+        classes = {name: ClassModel(np.array(c.mean, dtype=np.float64), _symmetric(c.cov),
                                     c.samples, c.patches) for name, c in self.classes.items()}
         return ColourModel(classes, np.array(self.floor, dtype=np.float64), np.array(self.line, dtype=np.float64),
                            self.spread, self.gate, self.margin, self.read_share)
+
+
+def _symmetric(cov: list[list[float]]) -> np.ndarray:
+    m = np.array(cov, dtype=np.float64)
+    return (m + m.T) / 2.0
 
 
 # ----------------------------------------------------------------------- reading
@@ -113,7 +118,8 @@ def _check(cal: CalibrationFile, positions: PositionIndex) -> None:
     for name, entry in cal.classes.items():
         where = positions.where(("classes", name, "cov"))
         cov = np.array(entry.cov, dtype=np.float64) if all(len(r) == 3 for r in entry.cov) else None
-        if cov is None or not np.allclose(cov, cov.T, atol=1e-9) or np.linalg.eigvalsh(cov).min() < -1e-9:
+        tol = 1e-6 * max(1.0, float(np.trace(np.abs(cov)))) if cov is not None else 0.0
+        if cov is None or not np.allclose(cov, cov.T, atol=tol) or np.linalg.eigvalsh((cov + cov.T) / 2).min() < -tol:
             raise MissionError("expected a symmetric positive semi-definite 3x3 matrix", where=where,
                                field=f"classes.{name}.cov")
     readings = [*cal.classes, NOTHING]
@@ -195,7 +201,7 @@ def calibration_data(cal: Calibration, *, created: str, source: dict[str, Any], 
         "gate": round(m.gate, 3),
         "margin": m.margin,
         "read_share": round(m.read_share, 4),
-        "classes": {name: {"mean": _round(c.mean, 5), "cov": [_round(r, 8) for r in c.cov],
+        "classes": {name: {"mean": _round(c.mean, 5), "cov": [_significant(r, 6) for r in c.cov],
                            "samples": c.samples, "patches": c.episodes} for name, c in m.classes.items()},
         "measurement_model": cal.measurement,
         "confusion_counts": cal.counts,
@@ -237,6 +243,10 @@ def write_calibration(path: Path, data: dict[str, Any], *, mission_file: str, re
 
 def _round(v: Any, digits: int) -> list[float]:
     return [round(float(x), digits) for x in np.asarray(v).ravel()]
+
+
+def _significant(v: Any, digits: int) -> list[float]:
+    return [float(f"{float(x):.{digits}g}") for x in np.asarray(v).ravel()]
 
 
 def _pct(x: float | None) -> str:

@@ -15,7 +15,8 @@ from typing import Any, Sequence
 
 from behaviours.state import MissionState
 from hal.base import Backend
-from missions.errors import BackendNotAvailable, MissionRunnerError, UsageError
+from missions.errors import (BackendNotAvailable, CameraError, CommunicationError, DeviceError, MissionRunnerError,
+                             UsageError)
 from missions.loader import LoadedMission, load_mission
 from missions.runner import Interrupted, RunResult, run_mission
 from missions.status_line import StatusLine
@@ -176,6 +177,7 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         parser.error("a mission file is required (or --replay RUN)")
     previous = signal.signal(signal.SIGTERM, _raise_interrupted)
     run_log = None
+    backend: Backend | None = None
     try:
         mission = load_mission(args.mission)
         from missions.compiler import compile_mission
@@ -196,6 +198,9 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
             if run_log is not None:
                 result.extra["log"] = str(run_log.path)
                 run_log.close(result.summary())
+    except (CameraError, CommunicationError, DeviceError) as exc:  # from a real robot's devices
+        print(f"run-mission: error: {exc}{_no_robot_hint(mission, backend)}", file=sys.stderr)
+        return exc.exit_code
     except MissionRunnerError as exc:
         print(f"run-mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
@@ -208,6 +213,14 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     if run_log is not None and not args.quiet:
         print(f"run log: {run_log.path} (figures: mission report {run_log.path})", file=sys.stderr)
     return result.exit_code
+
+
+def _no_robot_hint(mission: LoadedMission, backend: Backend | None) -> str:
+    """When the robot never came up: say that this mission drives a real one, and how not to."""
+    if backend is not None and getattr(backend, "ran", False):
+        return ""
+    return (f" ({mission.where('robot', 'backend')}: robot.backend is '{mission.spec.robot.backend}', "
+            "a real robot; add --sim to run on the simulator)")
 
 
 def _report(result: RunResult, as_json: bool) -> None:

@@ -341,7 +341,10 @@ class RunLogSpec(Strict):
 
 
 class CameraDevice(Strict):
-    source: int | str = Field(0, description="Device index, /dev/videoN, GStreamer pipeline, or video file.")
+    source: int | str = Field(
+        0, description="Device index, /dev/videoN, GStreamer pipeline, video file, or image folder "
+        "(a relative file or folder is taken from the mission's folder)."
+    )
     width: Annotated[int, Field(ge=16, le=4096)] = Field(640, description="Requested image width, pixels.")
     height: Annotated[int, Field(ge=16, le=4096)] = Field(480, description="Requested image height, pixels.")
     fps: Positive = Field(30.0, description="Requested frame rate, frames per second.")

@@ -99,7 +99,7 @@ def to_dot(root: Behaviour) -> str:
 # ------------------------------------------------------------------------- svg
 
 _FONT = 12.0
-_CHAR_W = 7.0  # average advance of a 12 px sans-serif character, for box widths
+_CHAR_W = 6.8  # average advance of a 12 px sans-serif character, for box widths
 _BOX_H = 40.0
 _GAP_X = 14.0
 _GAP_Y = 46.0
@@ -119,10 +119,14 @@ def _box_width(node: TreeNode) -> float:
     return max(len(node.name), len(node.btcpp) * 0.85) * _CHAR_W + 24.0
 
 
-def to_svg(root: Behaviour) -> str:
-    """A standalone SVG of the tree, top-down, coloured by node kind."""
-    nodes = flatten(root)
-    widths = [_box_width(n) for n in nodes]
+#: Wider than this top-down, a tree is drawn left to right instead (it stays readable in a README).
+MAX_DOWN_WIDTH = 1200.0
+_GAP_ROW = 8.0  # between siblings, left-to-right layout
+_GAP_COL = 44.0  # between depths, left-to-right layout
+
+
+def _layout_down(nodes: list[TreeNode], widths: list[float]) -> dict[int, tuple[float, float, float]]:
+    """(x, y, width) of each box: depth downwards, siblings side by side, parents centred."""
     span: dict[int, float] = {}
 
     def measure(i: int) -> float:
@@ -132,7 +136,7 @@ def to_svg(root: Behaviour) -> str:
         return span[i]
 
     measure(0)
-    x_centre: dict[int, float] = {}
+    centre: dict[int, float] = {}
 
     def place(i: int, left: float) -> None:
         kids = nodes[i].children
@@ -141,44 +145,89 @@ def to_svg(root: Behaviour) -> str:
         for k in kids:
             place(k, x)
             x += span[k] + _GAP_X
-        x_centre[i] = (x_centre[kids[0]] + x_centre[kids[-1]]) / 2.0 if kids else left + span[i] / 2.0
+        centre[i] = (centre[kids[0]] + centre[kids[-1]]) / 2.0 if kids else left + span[i] / 2.0
 
     place(0, _MARGIN)
+    return {n.id: (centre[n.id] - widths[n.id] / 2.0, _MARGIN + n.depth * (_BOX_H + _GAP_Y), widths[n.id])
+            for n in nodes}
+
+
+def _layout_right(nodes: list[TreeNode], widths: list[float]) -> dict[int, tuple[float, float, float]]:
+    """(x, y, width) of each box: depth to the right in columns, siblings stacked, parents centred."""
     depth = max(n.depth for n in nodes)
-    width = span[0] + 2 * _MARGIN
-    height = (depth + 1) * _BOX_H + depth * _GAP_Y + 2 * _MARGIN + 22.0
+    column = [max(widths[n.id] for n in nodes if n.depth == d) for d in range(depth + 1)]
+    column_x = [_MARGIN + sum(column[:d]) + d * _GAP_COL for d in range(depth + 1)]
+    span: dict[int, float] = {}
 
-    def top(n: TreeNode) -> float:
-        return _MARGIN + n.depth * (_BOX_H + _GAP_Y)
+    def measure(i: int) -> float:
+        kids = nodes[i].children
+        inner = sum(measure(k) for k in kids) + _GAP_ROW * max(0, len(kids) - 1)
+        span[i] = max(_BOX_H, inner)
+        return span[i]
 
+    measure(0)
+    middle: dict[int, float] = {}
+
+    def place(i: int, top: float) -> None:
+        kids = nodes[i].children
+        y = top
+        for k in kids:
+            place(k, y)
+            y += span[k] + _GAP_ROW
+        middle[i] = (middle[kids[0]] + middle[kids[-1]]) / 2.0 if kids else top + _BOX_H / 2.0
+
+    place(0, _MARGIN)
+    return {n.id: (column_x[n.depth], middle[n.id] - _BOX_H / 2.0, column[n.depth]) for n in nodes}
+
+
+def to_svg(root: Behaviour, direction: str = "auto") -> str:
+    """A standalone SVG of the tree, coloured by node kind.
+
+    ``direction``: "down" (root on top), "right" (root on the left), or "auto": down unless
+    that would be wider than :data:`MAX_DOWN_WIDTH` pixels.
+    """
+    nodes = flatten(root)
+    widths = [_box_width(n) for n in nodes]
+    boxes = _layout_down(nodes, widths)
+    if direction == "right" or (direction == "auto" and
+                                max(x + w for x, _, w in boxes.values()) + _MARGIN > MAX_DOWN_WIDTH):
+        direction, boxes = "right", _layout_right(nodes, widths)
+    width = max(x + w for x, _, w in boxes.values()) + _MARGIN
+    legend = ["dashed: re-checked from the first child every tick (reactive); solid: resumes the running child "
+              "(memory)", "green: condition; white: action"]
+    height = max(y for _, y, _ in boxes.values()) + _BOX_H + _MARGIN + 16.0 * len(legend) + 6.0
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
            f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif">',
            f"<title>{escape(nodes[0].name)}</title>",
            f'<rect width="{width:.0f}" height="{height:.0f}" fill="white"/>']
     for n in nodes[1:]:
         assert n.parent is not None
-        p = nodes[n.parent]
-        x0, y0 = x_centre[p.id], top(p) + _BOX_H
-        x1, y1 = x_centre[n.id], top(n)
-        ym = y0 + _GAP_Y / 2.0
-        out.append(f'<path d="M{x0:.1f},{y0:.1f} V{ym:.1f} H{x1:.1f} V{y1:.1f}" fill="none" stroke="#888" stroke-width="1.2"/>')
+        px, py, pw = boxes[n.parent]
+        cx, cy, cw = boxes[n.id]
+        if direction == "right":
+            x0, y0, x1, y1 = px + pw, py + _BOX_H / 2.0, cx, cy + _BOX_H / 2.0
+            xm = x0 + _GAP_COL / 2.0
+            d = f"M{x0:.1f},{y0:.1f} H{xm:.1f} V{y1:.1f} H{x1:.1f}"
+        else:
+            x0, y0, x1, y1 = px + pw / 2.0, py + _BOX_H, cx + cw / 2.0, cy
+            ym = y0 + _GAP_Y / 2.0
+            d = f"M{x0:.1f},{y0:.1f} V{ym:.1f} H{x1:.1f} V{y1:.1f}"
+        out.append(f'<path d="{d}" fill="none" stroke="#888" stroke-width="1.2"/>')
     for n in nodes:
         fill, stroke = _STYLE[n.kind]
-        w = widths[n.id]
-        x, y = x_centre[n.id] - w / 2.0, top(n)
+        x, y, w = boxes[n.id]
         radius = 14.0 if n.kind == "Condition" else 4.0
         dash = ' stroke-dasharray="5,3"' if n.kind in ("Sequence", "Selector") and not n.memory else ""
         out.append(f'<rect x="{x:.1f}" y="{y:.1f}" width="{w:.1f}" height="{_BOX_H:.0f}" rx="{radius}" '
                    f'fill="{fill}" stroke="{stroke}" stroke-width="1.5"{dash}/>')
         kind = f"{_SYMBOL.get(n.kind, '')} {n.btcpp}".strip()
-        out.append(f'<text x="{x_centre[n.id]:.1f}" y="{y + 14:.1f}" font-size="{_FONT * 0.8:.1f}" fill="{stroke}" '
+        out.append(f'<text x="{x + w / 2.0:.1f}" y="{y + 14:.1f}" font-size="{_FONT * 0.8:.1f}" fill="{stroke}" '
                    f'text-anchor="middle">{escape(kind)}</text>')
-        out.append(f'<text x="{x_centre[n.id]:.1f}" y="{y + 31:.1f}" font-size="{_FONT:.0f}" fill="#111" '
+        out.append(f'<text x="{x + w / 2.0:.1f}" y="{y + 31:.1f}" font-size="{_FONT:.0f}" fill="#111" '
                    f'text-anchor="middle">{escape(n.name)}</text>')
-    legend_y = height - _MARGIN
-    out.append(f'<text x="{_MARGIN:.0f}" y="{legend_y:.0f}" font-size="10" fill="#555">'
-               "dashed: re-checked from the first child every tick (reactive); solid: resumes the running child "
-               "(memory); green: condition; white: action</text>")
+    for k, line in enumerate(legend):
+        y = height - _MARGIN - 16.0 * (len(legend) - 1 - k)
+        out.append(f'<text x="{_MARGIN:.0f}" y="{y:.0f}" font-size="10" fill="#555">{escape(line)}</text>')
     out.append("</svg>")
     return "\n".join(out) + "\n"
 

@@ -7,7 +7,7 @@ explained by the nearest of:
 - a patch class c (its calibrated mean);
 - an *edge* of c: any mixture of c, floor and tape (the triangle spanned by the three),
   which is what the band mean reads while it straddles the patch's edge;
-- background: floor and tape only (grey, from the tape up to twice the floor's brightness).
+- background: floor and tape only (grey, also somewhat brighter or darker than followed).
 
 A reading becomes colour c only if c (or an edge of c) explains it best, the pure class is
 within the reject ``gate`` of c's own Gaussian (Mahalanobis distance), and the best
@@ -30,7 +30,7 @@ from missions.schema import ColourReading, LineDetector
 from perception.colour import NOTHING, Classification
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
-from perception.normalise import GREY_LIMIT, Background, presence
+from perception.normalise import GREY_RANGE, Background, presence
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,7 @@ class ColourDecider:
         self._w_means = self._means @ self.whiten.T
         self._w_floor = self.whiten @ np.ones(3)
         self._w_line = np.zeros(3)
-        self._w_bright = self.whiten @ np.full(3, GREY_LIMIT)  # grey brighter than the followed floor
+        self._w_grey = (self.whiten @ np.full(3, GREY_RANGE[0]), self.whiten @ np.full(3, GREY_RANGE[1]))
 
     def own_distance(self, y: np.ndarray, i: int) -> float:
         d = y - self._means[i]
@@ -100,7 +100,7 @@ class ColourDecider:
         w = self.whiten @ y
         pure = np.linalg.norm(self._w_means - w, axis=1)
         edge = np.array([_triangle_distance(w, m, self._w_floor, self._w_line) for m in self._w_means])
-        background = _segment_distance(w, self._w_line, self._w_bright)
+        background = _segment_distance(w, *self._w_grey)
         patchiness = presence(y)
         nearest_class = int(np.argmin(pure))
         fit = self.own_distance(y, nearest_class)

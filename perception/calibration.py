@@ -28,10 +28,11 @@ from perception.colour import NOTHING
 from perception.normalise import PRESENCE_THRESHOLD, normalise, presence
 
 #: Added to every class's standard deviation (normalised units): runs meet light and wear
-#: one lap does not show (4% of the floor-to-tape contrast, about 4 RGB units in the lab).
-SPREAD = 0.04
-#: The reject gate is at least this many standard deviations ...
-MIN_GATE = 4.0
+#: one lap does not show (5% of the floor-to-tape contrast, about 5 RGB units in the lab).
+SPREAD = 0.05
+#: The reject gate is at least this many standard deviations (0.25 normalised units, about
+#: half the distance between the closest two washed-out lab colours) ...
+MIN_GATE = 5.0
 #: ... and this much beyond the farthest (99th percentile) reading of the lap's own patches.
 GATE_FACTOR = 1.5
 #: The best explanation must beat the best one without the chosen colour by this (std devs).

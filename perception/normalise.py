@@ -63,17 +63,18 @@ def denormalise(y: np.ndarray, floor: np.ndarray, line: np.ndarray) -> np.ndarra
 #: A normalised reading this far (normalised units) from the floor-line grey segment is not
 #: floor or tape: a patch, an edge of one, or something unknown. Light-independent.
 PRESENCE_THRESHOLD = 0.10
-GREY_LIMIT = 2.0
+GREY_RANGE = (-1.0, 2.0)
 
 
 def presence(y: np.ndarray) -> np.ndarray | float:
     """Distance of normalised readings (..., 3) from grey: the line from tape (0) through floor (1).
 
-    Floor brighter than the followed floor (a patch of sunlight, floor seen without the tape)
-    is still grey, so the grey line runs on to twice the floor's brightness.
+    Grey brighter than the followed floor (a patch of sunlight, floor seen without the tape)
+    or darker than the followed tape is still grey, so the line runs from GREY_RANGE[0] to
+    GREY_RANGE[1] (and the tape tracker can follow the tape getting darker).
     """
     y = np.asarray(y, dtype=np.float64)
-    t = np.clip(y.mean(axis=-1, keepdims=True), 0.0, GREY_LIMIT)
+    t = np.clip(y.mean(axis=-1, keepdims=True), *GREY_RANGE)
     d = np.linalg.norm(y - t, axis=-1)
     return float(d) if d.ndim == 0 else d
 
@@ -85,8 +86,8 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
     Only pixels that, normalised against the tracked ``floor`` and ``tape``, lie near the
     floor-tape grey line and darker than halfway count: where the band still overlaps a
     patch (leaving one, the line band is the last to clear it) those pixels are patch or a
-    patch-tape mixture and are left out. Before the first reading (NaN references) the
-    darker half of the middle columns is used.
+    patch-tape mixture and are left out. Before the first reading (NaN references) all the
+    middle columns' pixels count.
     """
     if not line.found or line.position_px is None or line.width_px < 4:
         return None
@@ -101,8 +102,7 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
         y = normalise(pixels, floor, tape)
         keep = (presence(y) < PRESENCE_THRESHOLD) & (y.mean(axis=1) < 0.5)
     else:
-        grey = pixels @ np.array([0.299, 0.587, 0.114])
-        keep = grey <= np.median(grey)
+        keep = np.ones(len(pixels), dtype=bool)
     if np.count_nonzero(keep) < MIN_TAPE_SHARE * len(pixels):
         return None
     return np.median(pixels[keep], axis=0)
@@ -178,6 +178,8 @@ class Background:
         # No pixel looks like the floor we follow: the light changed, or a patch is coming
         # into view. Only a change that stays put for STEP_FRAMES frames is the light.
         step = self._steady_change(read_floor(image, reading))
+        if step is not None:
+            step = read_floor_like(image, reading, step) if step is not None else None  # same pixels as usual
         if step is not None:
             if self.floor_readings and self.line_readings:  # the tape dims with the floor, channel by channel
                 self.line = self.line * step / np.maximum(self.floor, 1.0)

@@ -1,74 +1,74 @@
-# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T22:53:11
+# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T22:57:56
 # from a simulated lap (seed 101, light: fluorescent).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration__tmp_floor_real_fluorescent.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T22:53:11'
+created: '2026-12-13T22:57:56'
 source: {kind: sim, mission: missions/_tmp_floor_real.yaml, seed: 101, lighting: fluorescent}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
-floor: [145.47, 152.15, 133.12]
-line: [84.83, 88.66, 79.02]
-spread: 0.04
-gate: 4.0
+floor: [145.29, 152.0, 133.02]
+line: [66.73, 70.23, 63.53]
+spread: 0.05
+gate: 5.0
 margin: 1.5
-read_share: 0.9022
+read_share: 0.9131
 classes:
   green:
-    mean: [0.51877, 0.98063, 0.62606]
+    mean: [0.62694, 0.99113, 0.71104]
     cov:
-    - [0.01218897, 0.01041831, 0.0116289]
-    - [0.01041831, 0.01288048, 0.01087022]
-    - [0.0116289, 0.01087022, 0.01131987]
-    samples: 135
+    - [0.00532853, 0.00650872, 0.00552678]
+    - [0.00650872, 0.00795265, 0.00675092]
+    - [0.00552678, 0.00675092, 0.00573277]
+    samples: 136
     patches: 4
   orange:
-    mean: [1.44718, 0.60986, 0.22534]
+    mean: [1.36507, 0.67887, 0.36142]
     cov:
-    - [0.01883023, 0.00993791, 0.00632295]
-    - [0.00993791, 0.00929502, 0.00916654]
-    - [0.00632295, 0.00916654, 0.01051391]
-    samples: 112
+    - [0.01112887, 0.00771221, 0.00638499]
+    - [0.00771221, 0.00534699, 0.0044299]
+    - [0.00638499, 0.0044299, 0.00367454]
+    samples: 111
     patches: 3
   yellow:
-    mean: [1.2985, 1.28734, 0.56072]
+    mean: [1.21934, 1.2118, 0.67772]
     cov:
-    - [0.0193117, 0.01894249, 0.01357645]
-    - [0.01894249, 0.01858065, 0.01331271]
-    - [0.01357645, 0.01331271, 0.01210296]
-    samples: 110
+    - [0.01004994, 0.00988793, 0.00768017]
+    - [0.00988793, 0.00972869, 0.00755599]
+    - [0.00768017, 0.00755599, 0.0058713]
+    samples: 108
     patches: 3
   blue:
-    mean: [0.37923, 0.68743, 1.16102]
+    mean: [0.52488, 0.7603, 1.12706]
     cov:
-    - [0.00751047, 0.00860019, 0.01068129]
-    - [0.00860019, 0.0098512, 0.01223903]
-    - [0.01068129, 0.01223903, 0.01521078]
-    samples: 110
+    - [0.00446104, 0.00513922, 0.0064027]
+    - [0.00513922, 0.00592091, 0.00737635]
+    - [0.0064027, 0.00737635, 0.00918987]
+    samples: 107
     patches: 3
 measurement_model:
-  green: {green: 0.942856, orange: 0.014286, yellow: 0.014286, blue: 0.014286, nothing: 0.014286}
+  green: {green: 0.942028, orange: 0.014493, yellow: 0.014493, blue: 0.014493, nothing: 0.014493}
   orange: {green: 0.018182, orange: 0.927272, yellow: 0.018182, blue: 0.018182, nothing: 0.018182}
-  yellow: {green: 0.017857, orange: 0.017857, yellow: 0.928572, blue: 0.017857, nothing: 0.017857}
-  blue: {green: 0.018868, orange: 0.018868, yellow: 0.018868, blue: 0.924528, nothing: 0.018868}
+  yellow: {green: 0.018519, orange: 0.018519, yellow: 0.925924, blue: 0.018519, nothing: 0.018519}
+  blue: {green: 0.017857, orange: 0.017857, yellow: 0.017857, blue: 0.928572, nothing: 0.017857}
 confusion_counts:
-  green: {green: 65, orange: 0, yellow: 0, blue: 0, nothing: 0}
+  green: {green: 64, orange: 0, yellow: 0, blue: 0, nothing: 0}
   orange: {green: 0, orange: 50, yellow: 0, blue: 0, nothing: 0}
-  yellow: {green: 0, orange: 0, yellow: 51, blue: 0, nothing: 0}
-  blue: {green: 0, orange: 0, yellow: 0, blue: 48, nothing: 0}
-detection: {patches: 13, patches_entered: 13, frames_per_patch: 59.0, frames_to_enter: 5.0, wrong_colour_frames: 0, background_frames: 1033,
-  background_read_as_colour: 0, patch_frames_read: 0.9022, recommended_enter_frames: 2, frames: 1790}
+  yellow: {green: 0, orange: 0, yellow: 49, blue: 0, nothing: 0}
+  blue: {green: 0, orange: 0, yellow: 0, blue: 51, nothing: 0}
+detection: {patches: 13, patches_entered: 13, frames_per_patch: 58.0, frames_to_enter: 4.0, wrong_colour_frames: 0, background_frames: 1037,
+  background_read_as_colour: 0, patch_frames_read: 0.9131, recommended_enter_frames: 2, frames: 1785}
 accuracy:
   frames_right: 1.0
   double_checks_right: 1.0
   labels_match_truth: 13/13
   per_colour:
-    green: {patches: 4, frames: 135, frames_right: 1.0, double_checks: 65, double_checks_right: 1.0}
-    orange: {patches: 3, frames: 112, frames_right: 1.0, double_checks: 50, double_checks_right: 1.0}
-    yellow: {patches: 3, frames: 110, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
-    blue: {patches: 3, frames: 110, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
+    green: {patches: 4, frames: 136, frames_right: 1.0, double_checks: 64, double_checks_right: 1.0}
+    orange: {patches: 3, frames: 111, frames_right: 1.0, double_checks: 50, double_checks_right: 1.0}
+    yellow: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
+    blue: {patches: 3, frames: 107, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
 lap:
   first_office: 0
   patches:
@@ -82,46 +82,46 @@ lap:
     true_office: 1
   - office: 2
     colour: green
-    t_s: [16.43, 19.13]
+    t_s: [16.5, 19.13]
     true_office: 2
   - office: 3
     colour: yellow
-    t_s: [22.13, 25.03]
+    t_s: [22.1, 24.93]
     true_office: 3
   - office: 4
     colour: blue
-    t_s: [31.63, 34.5]
+    t_s: [31.6, 34.43]
     true_office: 4
   - office: 5
     colour: green
-    t_s: [37.5, 40.23]
+    t_s: [37.4, 40.13]
     true_office: 5
   - office: 6
     colour: orange
-    t_s: [44.3, 47.3]
+    t_s: [44.2, 47.23]
     true_office: 6
   - office: 7
     colour: yellow
-    t_s: [51.8, 54.63]
+    t_s: [51.7, 54.53]
     true_office: 7
   - office: 8
     colour: blue
-    t_s: [59.03, 61.93]
+    t_s: [59.0, 61.83]
     true_office: 8
   - office: 9
     colour: blue
-    t_s: [65.9, 68.8]
+    t_s: [65.9, 68.7]
     true_office: 9
   - office: 10
     colour: orange
-    t_s: [72.8, 75.83]
+    t_s: [72.8, 75.73]
     true_office: 10
   - office: 11
     colour: yellow
-    t_s: [81.2, 84.1]
+    t_s: [81.03, 83.9]
     true_office: 11
   - office: 0
     colour: green
-    t_s: [86.63, 89.4]
+    t_s: [86.5, 89.13]
     true_office: 0
 notes: []

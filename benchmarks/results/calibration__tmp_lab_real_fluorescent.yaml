@@ -1,74 +1,74 @@
-# Colour calibration for /work/main/missions/_tmp_lab_real.yaml, written by `mission calibrate` on 2026-12-13T22:54:41
+# Colour calibration for /work/main/missions/_tmp_lab_real.yaml, written by `mission calibrate` on 2026-12-13T22:58:54
 # from a simulated lap (seed 101, light: fluorescent).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration__tmp_lab_real_fluorescent.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T22:54:41'
+created: '2026-12-13T22:58:54'
 source: {kind: sim, mission: missions/_tmp_lab_real.yaml, seed: 101, lighting: fluorescent}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
-floor: [145.52, 152.22, 133.31]
-line: [71.71, 75.48, 68.05]
-spread: 0.04
-gate: 4.0
+floor: [145.54, 152.24, 133.29]
+line: [67.46, 70.95, 64.07]
+spread: 0.05
+gate: 5.0
 margin: 1.5
-read_share: 0.9128
+read_share: 0.9209
 classes:
   green:
-    mean: [0.60555, 0.98953, 0.69303]
+    mean: [0.62134, 0.98907, 0.7065]
     cov:
-    - [0.00584683, 0.00719296, 0.00608004]
-    - [0.00719296, 0.00894222, 0.00749312]
-    - [0.00608004, 0.00749312, 0.00632473]
+    - [0.00544129, 0.00663199, 0.00562036]
+    - [0.00663199, 0.00808518, 0.00685063]
+    - [0.00562036, 0.00685063, 0.00580587]
     samples: 135
     patches: 4
   orange:
-    mean: [1.37375, 0.65024, 0.31522]
+    mean: [1.35506, 0.66801, 0.35182]
     cov:
-    - [0.01241548, 0.00858444, 0.00707602]
-    - [0.00858444, 0.00596142, 0.00493366]
-    - [0.00707602, 0.00493366, 0.00409817]
-    samples: 107
+    - [0.01120709, 0.00775589, 0.00640986]
+    - [0.00775589, 0.00536821, 0.00443698]
+    - [0.00640986, 0.00443698, 0.00366782]
+    samples: 108
     patches: 3
   yellow:
-    mean: [1.22878, 1.22123, 0.65235]
+    mean: [1.21552, 1.20819, 0.67197]
     cov:
-    - [0.01137913, 0.01122552, 0.0087056]
-    - [0.01122552, 0.01107405, 0.00858812]
-    - [0.0087056, 0.00858812, 0.00666129]
-    samples: 104
+    - [0.01013161, 0.00998545, 0.00774096]
+    - [0.00998545, 0.00984165, 0.00762943]
+    - [0.00774096, 0.00762943, 0.00591458]
+    samples: 103
     patches: 3
   blue:
-    mean: [0.4857, 0.73547, 1.12628]
+    mean: [0.51621, 0.75235, 1.11929]
     cov:
-    - [0.00504628, 0.00581488, 0.0072447]
-    - [0.00581488, 0.0067049, 0.00835768]
-    - [0.0072447, 0.00835768, 0.01042203]
-    samples: 106
+    - [0.0044884, 0.00515893, 0.00642346]
+    - [0.00515893, 0.00593115, 0.00738604]
+    - [0.00642346, 0.00738604, 0.00919862]
+    samples: 105
     patches: 3
 measurement_model:
-  green: {green: 0.94366, orange: 0.014085, yellow: 0.014085, blue: 0.014085, nothing: 0.014085}
-  orange: {green: 0.018868, orange: 0.924528, yellow: 0.018868, blue: 0.018868, nothing: 0.018868}
+  green: {green: 0.942856, orange: 0.014286, yellow: 0.014286, blue: 0.014286, nothing: 0.014286}
+  orange: {green: 0.018519, orange: 0.925924, yellow: 0.018519, blue: 0.018519, nothing: 0.018519}
   yellow: {green: 0.018868, orange: 0.018868, yellow: 0.924528, blue: 0.018868, nothing: 0.018868}
-  blue: {green: 0.018182, orange: 0.018182, yellow: 0.018182, blue: 0.927272, nothing: 0.018182}
+  blue: {green: 0.017857, orange: 0.017857, yellow: 0.017857, blue: 0.928572, nothing: 0.017857}
 confusion_counts:
-  green: {green: 66, orange: 0, yellow: 0, blue: 0, nothing: 0}
-  orange: {green: 0, orange: 48, yellow: 0, blue: 0, nothing: 0}
+  green: {green: 65, orange: 0, yellow: 0, blue: 0, nothing: 0}
+  orange: {green: 0, orange: 49, yellow: 0, blue: 0, nothing: 0}
   yellow: {green: 0, orange: 0, yellow: 48, blue: 0, nothing: 0}
-  blue: {green: 0, orange: 0, yellow: 0, blue: 50, nothing: 0}
+  blue: {green: 0, orange: 0, yellow: 0, blue: 51, nothing: 0}
 detection: {patches: 13, patches_entered: 13, frames_per_patch: 57.0, frames_to_enter: 4.0, wrong_colour_frames: 0, background_frames: 1183,
-  background_read_as_colour: 0, patch_frames_read: 0.9128, recommended_enter_frames: 2, frames: 1917}
+  background_read_as_colour: 0, patch_frames_read: 0.9209, recommended_enter_frames: 2, frames: 1916}
 accuracy:
   frames_right: 1.0
   double_checks_right: 1.0
   labels_match_truth: 13/13
   per_colour:
-    green: {patches: 4, frames: 135, frames_right: 1.0, double_checks: 66, double_checks_right: 1.0}
-    orange: {patches: 3, frames: 107, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
-    yellow: {patches: 3, frames: 104, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
-    blue: {patches: 3, frames: 106, frames_right: 1.0, double_checks: 50, double_checks_right: 1.0}
+    green: {patches: 4, frames: 135, frames_right: 1.0, double_checks: 65, double_checks_right: 1.0}
+    orange: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
+    yellow: {patches: 3, frames: 103, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
+    blue: {patches: 3, frames: 105, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
 lap:
   first_office: 0
   patches:
@@ -78,7 +78,7 @@ lap:
     true_office: 0
   - office: 1
     colour: orange
-    t_s: [5.83, 8.63]
+    t_s: [5.83, 8.7]
     true_office: 1
   - office: 2
     colour: green
@@ -94,7 +94,7 @@ lap:
     true_office: 4
   - office: 5
     colour: green
-    t_s: [33.8, 36.43]
+    t_s: [33.8, 36.5]
     true_office: 5
   - office: 6
     colour: orange
@@ -106,7 +106,7 @@ lap:
     true_office: 7
   - office: 8
     colour: blue
-    t_s: [56.63, 59.5]
+    t_s: [56.7, 59.5]
     true_office: 8
   - office: 9
     colour: blue
@@ -118,10 +118,10 @@ lap:
     true_office: 10
   - office: 11
     colour: yellow
-    t_s: [79.7, 82.53]
+    t_s: [79.73, 82.53]
     true_office: 11
   - office: 0
     colour: green
-    t_s: [93.03, 95.73]
+    t_s: [93.03, 95.7]
     true_office: 0
 notes: []

@@ -1,0 +1,215 @@
+"""Turn the benchmark's raw runs into the figures and the Markdown tables README shows."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import defaultdict
+from typing import Any, Iterable
+
+ORDER = ["seed/generated", "lab/generated", "seed/image", "lab/image"]
+
+
+def _pct(values: list[float], q: float) -> float | None:
+    """Nearest-rank percentile; ``inf`` (never) sorts last."""
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[max(0, math.ceil(q / 100 * len(ordered)) - 1)]
+
+
+def _share(flags: Iterable[bool]) -> float | None:
+    flags = list(flags)
+    return round(sum(flags) / len(flags), 3) if flags else None
+
+
+def _num(x: float | None, digits: int = 1) -> Any:
+    if x is None:
+        return None
+    return "never" if x == math.inf else round(x, digits)
+
+
+def missions(runs: list[dict]) -> dict[str, Any]:
+    by: dict[str, list[dict]] = defaultdict(list)
+    for r in runs:
+        by[r["variant"]].append(r)
+    out: dict[str, Any] = {}
+    for name in [n for n in ORDER if n in by]:
+        rs = by[name]
+        loc = [math.inf if r["offices_to_localize"] is None else r["offices_to_localize"] for r in rs]
+        out[name] = {
+            "runs": len(rs), "seeds": sorted({r["seed"] for r in rs}), "start_offices": sorted({r["start"] for r in rs}),
+            "localize_median": _num(_pct(loc, 50)), "localize_p90": _num(_pct(loc, 90)),
+            "localize_within_3": _share(v <= 3 for v in loc), "localize_within_4": _share(v <= 4 for v in loc),
+            "localize_within_6": _share(v <= 6 for v in loc),
+            "exact_targets": _share(r["exact"] for r in rs),
+            "runs_with_false_delivery": sum(r["false_deliveries"] > 0 for r in rs),
+            "false_deliveries": sum(r["false_deliveries"] for r in rs),
+            "missed_targets": sum(r["missed_targets"] for r in rs),
+            "mission_time_s_median": round(statistics.median(r["sim_time_s"] for r in rs), 1),
+            "wall_s_per_run_median": round(statistics.median(r["wall_time_s"] for r in rs), 2),
+            "speed_x_realtime_median": round(statistics.median(r["sim_time_s"] / r["wall_time_s"] for r in rs), 1),
+            "relocalizations": sum(r["relocalizations"] for r in rs), "searches": sum(r["searches"] for r in rs),
+            "stopped_at_end": all(r["stopped_at_end"] for r in rs), "within_limits": all(r["within_limits"] for r in rs),
+        }
+    for world in ("generated", "image"):
+        seed, lab = out.get(f"seed/{world}"), out.get(f"lab/{world}")
+        if seed and lab:
+            out[f"ratios/{world}"] = {
+                "localize_median_seed_over_lab": _ratio(seed["localize_median"], lab["localize_median"]),
+                "mission_time_seed_over_lab": _ratio(seed["mission_time_s_median"], lab["mission_time_s_median"]),
+            }
+    return out
+
+
+def _ratio(a: Any, b: Any) -> Any:
+    if a == "never":
+        return "never"
+    if not isinstance(a, (int, float)) or not isinstance(b, (int, float)) or not b:
+        return None
+    return round(a / b, 2)
+
+
+def laps(rows: list[dict], default_speeds: dict[str, float]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in ORDER:
+        rs = [r for r in rows if r["variant"] == name and math.isclose(r["cruise_speed"], default_speeds[name.split("/")[0]])]
+        done = [r for r in rs if r["lap_time_s"] is not None]
+        if not rs:
+            continue
+        out[name] = {
+            "runs": len(rs), "completed_laps": len(done),
+            "lap_time_s": round(statistics.median(r["lap_time_s"] for r in done), 1) if done else None,
+            "limit_s": round(statistics.median(r["limit_s"] for r in rs), 1),
+            "ratio_to_limit": round(statistics.median(r["ratio_to_limit"] for r in done), 2) if done else None,
+            "pauses_s": round(statistics.median(r["pauses_s"] for r in rs), 1),
+            "loop_length_m": round(rs[0]["loop_length_m"], 2), "deliveries": [r["deliveries"] for r in rs],
+        }
+    return out
+
+
+def speeds(rows: list[dict]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in ORDER:
+        rs = [r for r in rows if r["variant"] == name]
+        if not rs:
+            continue
+        table = {}
+        for v in sorted({r["cruise_speed"] for r in rs}):
+            at = [r for r in rs if r["cruise_speed"] == v]
+            table[f"{v:.2f}"] = {"runs": len(at), "line_kept": sum(r["line_kept"] for r in at),
+                                 "worst_line_distance_m": round(max(r["worst_line_distance_m"] for r in at), 3),
+                                 "searches": sum(r["searches"] for r in at),
+                                 "false_deliveries": sum(r["false_deliveries"] for r in at)}
+        highest = None
+        for v, cell in table.items():  # ascending: the highest speed with every slower one clean too
+            if cell["line_kept"] != cell["runs"]:
+                break
+            highest = float(v)
+        out[name] = {"highest_clean_speed": highest, "by_speed": table}
+    return out
+
+
+def faults(rows: list[dict]) -> dict[str, Any]:
+    out: dict[str, Any] = defaultdict(dict)
+    for label in sorted({r["label"] for r in rows}):
+        for fault in sorted({r["fault"] for r in rows if r["label"] == label}):
+            rs = [r for r in rows if r["label"] == label and r["fault"] == fault]
+            out[label][fault] = {
+                "runs": len(rs), "recovered": sum(r["recovered"] for r in rs),
+                "failed_cleanly": sum(r["failed_cleanly"] for r in rs),
+                "unsafe": sum(not (r["recovered"] or r["failed_cleanly"]) for r in rs),
+                "false_deliveries": sum(r["false_deliveries"] for r in rs),
+                "relocalizations": sum(r["relocalizations"] for r in rs), "searches": sum(r["searches"] for r in rs),
+            }
+    return dict(out)
+
+
+def cost_ratios(cost: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    per = {r["variant"]: r for r in cost.get("per_tick", [])}
+    if "lab/generated" in per and "seed/generated" in per:
+        out["tick_lab_over_seed"] = _ratio(per["lab/generated"]["tick_ms_median"], per["seed/generated"]["tick_ms_median"])
+        out["speed_lab_over_seed"] = _ratio(per["lab/generated"]["speed_x_realtime"],
+                                            per["seed/generated"]["speed_x_realtime"])
+    off = {r["offices"]: r for r in cost.get("offices", [])}
+    if 12 in off:
+        out["tick_over_12_offices"] = {n: _ratio(r["tick_ms_median"], off[12]["tick_ms_median"]) for n, r in off.items()}
+        out["patch_tick_over_12_offices"] = {n: _ratio(r["patch_tick_ms_median"], off[12]["patch_tick_ms_median"])
+                                             for n, r in off.items()}
+    res = {r["width"]: r for r in cost.get("resolution", [])}
+    if 640 in res:
+        out["tick_over_640"] = {w: _ratio(r["tick_ms_median"], res[640]["tick_ms_median"]) for w, r in res.items()}
+        out["render_over_640"] = {w: _ratio(r["render_ms_median"], res[640]["render_ms_median"]) for w, r in res.items()}
+    return out
+
+
+# ------------------------------------------------------------------ Markdown
+
+
+def markdown(results: dict[str, Any]) -> str:
+    lines = [f"Measured {results['date']} on {results['machine']['summary']} with `{results['command']}` "
+             f"({results['wall_min']:.0f} min wall).", ""]
+    m = results.get("missions", {})
+    if m:
+        lines += ["| | " + " | ".join(n for n in ORDER if n in m) + " |", "|---" * (1 + sum(n in m for n in ORDER)) + "|"]
+        rows = [
+            ("runs (seeds; start offices)", lambda s: f"{s['runs']} ({len(s['seeds'])}; {len(s['start_offices'])})"),
+            ("offices to localize, median / p90", lambda s: f"{s['localize_median']} / {s['localize_p90']}"),
+            ("localized within 3 / 4 / 6 offices", lambda s: f"{_pc(s['localize_within_3'])} / "
+                                                             f"{_pc(s['localize_within_4'])} / {_pc(s['localize_within_6'])}"),
+            ("exactly the targets delivered", lambda s: _pc(s["exact_targets"])),
+            ("false deliveries (runs with one)", lambda s: f"{s['false_deliveries']} ({s['runs_with_false_delivery']})"),
+            ("missed targets", lambda s: str(s["missed_targets"])),
+            ("mission time, median (sim s)", lambda s: str(s["mission_time_s_median"])),
+            ("simulator speed, median (x real time)", lambda s: str(s["speed_x_realtime_median"])),
+        ]
+        for title, cell in rows:
+            lines.append(f"| {title} | " + " | ".join(cell(m[n]) for n in ORDER if n in m) + " |")
+        lp = results.get("laps", {})
+        if lp:
+            lines.append("| lap with 3 deliveries / physical limit (s) | " + " | ".join(
+                f"{lp[n]['lap_time_s']} / {lp[n]['limit_s']} ({lp[n]['ratio_to_limit']}x)" if n in lp else ""
+                for n in ORDER if n in m) + " |")
+        sp = results.get("speeds", {})
+        if sp:
+            lines.append("| highest cruise speed never losing the line (m/s) | " + " | ".join(
+                str(sp[n]["highest_clean_speed"]) if n in sp else "" for n in ORDER if n in m) + " |")
+        lines.append("")
+    c = results.get("cost", {})
+    if c.get("per_tick"):
+        lines += ["| cost at 640x480 | tick (perception + tree) median / p99 ms | render median ms "
+                  "| speed x real time | peak memory MB |", "|---|---|---|---|---|"]
+        for r in c["per_tick"]:
+            lines.append(f"| {r['variant']} | {r['tick_ms_median']} / {r['tick_ms_p99']} | {r['render_ms_median']} "
+                         f"| {r['speed_x_realtime']} | {r['peak_rss_mb']} |")
+        lines.append("")
+    if c.get("offices"):
+        lines += ["| offices on the map | " + " | ".join(str(r["offices"]) for r in c["offices"]) + " |",
+                  "|---" * (1 + len(c["offices"])) + "|",
+                  "| tick median / p99 ms | " + " | ".join(f"{r['tick_ms_median']} / {r['tick_ms_p99']}"
+                                                        for r in c["offices"]) + " |",
+                  "| tick with a Bayes update, median ms | " + " | ".join(str(r["patch_tick_ms_median"])
+                                                                        for r in c["offices"]) + " |", ""]
+    if c.get("resolution"):
+        lines += ["| camera | " + " | ".join(f"{r['width']}x{r['height']}" for r in c["resolution"]) + " |",
+                  "|---" * (1 + len(c["resolution"])) + "|",
+                  "| tick median ms | " + " | ".join(str(r["tick_ms_median"]) for r in c["resolution"]) + " |",
+                  "| render median ms | " + " | ".join(str(r["render_ms_median"]) for r in c["resolution"]) + " |",
+                  "| speed x real time | " + " | ".join(str(r["speed_x_realtime"]) for r in c["resolution"]) + " |", ""]
+    f = results.get("faults", {})
+    if f:
+        faults_seen = sorted({k for v in f.values() for k in v})
+        labels = sorted(f)
+        lines += ["| fault: recovered / failed cleanly / unsafe | " + " | ".join(labels) + " |",
+                  "|---" * (1 + len(labels)) + "|"]
+        for fault in faults_seen:
+            lines.append(f"| {fault} | " + " | ".join(
+                f"{f[lb][fault]['recovered']} / {f[lb][fault]['failed_cleanly']} / {f[lb][fault]['unsafe']}"
+                if fault in f[lb] else "" for lb in labels) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _pc(x: float | None) -> str:
+    return "" if x is None else f"{100 * x:.0f}%"
