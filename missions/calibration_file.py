@@ -53,6 +53,7 @@ class CalibrationFile(Strict):
     floor: RGB = Field(description="Floor colour as the camera saw it on the lap.")
     line: RGB = Field(description="Tape colour as the camera saw it on the lap.")
     spread: Positive = Field(description="Standard deviation added to every class (normalised units).")
+    brightness: NonNegative = Field(description="Relative frame-to-frame brightness change allowed on a patch.")
     gate: Positive = Field(description="Reject gate: readings farther than this (std devs) from every colour are 'nothing'.")
     margin: NonNegative = Field(description="The best colour must beat the best explanation without it by this (std devs).")
     read_share: Probability = Field(description="Share of patch-like frames read as a colour on the lap.")
@@ -70,7 +71,7 @@ class CalibrationFile(Strict):
         classes = {name: ClassModel(np.array(c.mean, dtype=np.float64), _symmetric(c.cov),
                                     c.samples, c.patches) for name, c in self.classes.items()}
         return ColourModel(classes, np.array(self.floor, dtype=np.float64), np.array(self.line, dtype=np.float64),
-                           self.spread, self.gate, self.margin, self.read_share)
+                           self.spread, self.gate, self.margin, self.read_share, self.brightness)
 
 
 def _symmetric(cov: list[list[float]]) -> np.ndarray:
@@ -139,7 +140,7 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
     measurement model taken from the calibration.
 
     With ``required=False`` (only `mission calibrate`, which is about to write the file) a
-    missing file is allowed: the map's colours stand in for the classes.
+    missing or unreadable file is allowed: the map's colours stand in for the classes.
     """
     colours = spec.colours
     wants_table = spec.localization.measurement_model == "calibration"
@@ -154,8 +155,15 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
     offices = [o if isinstance(o, str) else o.colour for o in spec.map.offices]
     attached = colours.model_copy()
     attached._path = str(path)
+    cal = None
     if path.is_file():
-        cal = load_calibration(path)
+        try:
+            cal = load_calibration(path)
+        except MissionError:
+            if required:
+                raise
+            # `mission calibrate` is about to replace a broken or outdated file
+    if cal is not None:
         missing = [c for c in dict.fromkeys(offices) if c not in cal.classes]
         if missing:
             raise MissionError(f"the calibration {path} has no model for {', '.join(missing)} (it has "
@@ -198,6 +206,7 @@ def calibration_data(cal: Calibration, *, created: str, source: dict[str, Any], 
         "floor": _round(m.floor_rgb, 2),
         "line": _round(m.line_rgb, 2),
         "spread": m.spread,
+        "brightness": m.brightness,
         "gate": round(m.gate, 3),
         "margin": m.margin,
         "read_share": round(m.read_share, 4),

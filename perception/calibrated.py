@@ -1,23 +1,21 @@
 """The calibrated colour classifier: per-class Gaussians in the floor/line-normalised space.
 
 Each reading is first normalised against the floor and line the camera sees now
-(:mod:`perception.normalise`), so light level, colour cast and glare drop out. Then it is
-explained by the nearest of:
+(:mod:`perception.normalise`), so light level, colour cast and glare drop out. A reading
+becomes colour c only if
 
-- a patch class c (its calibrated mean);
-- an *edge* of c: any mixture of c, floor and tape (the triangle spanned by the three),
-  which is what the band mean reads while it straddles the patch's edge;
-- background: floor and tape only (grey, also somewhat brighter or darker than followed).
+1. it is within the reject ``gate`` of c's Gaussian (Mahalanobis distance), and
+2. in c's own metric, pure c explains it at least ``margin`` better than anything that does
+   not involve c: background (floor and tape: grey, also somewhat brighter or darker than
+   followed) and the *edges* of every other colour q (any mixture of q, floor and tape, the
+   triangle spanned by the three, which is what the band mean reads while it straddles q's
+   edge).
 
-A reading becomes colour c only if c (or an edge of c) explains it best, the pure class is
-within the reject ``gate`` of c's own Gaussian (Mahalanobis distance), and the best
-explanation that does *not* involve c is at least ``margin`` farther away. So an edge
-mixture is either c or "nothing", never a confident wrong colour, and a reading that fits no
-class ("unknown": a stain, a shadow, light the calibration never saw) is "nothing".
-
-Distances for the decision are in one pooled metric (Mahalanobis with the classes' mean
-covariance), so explanations are comparable; the gate uses each class's own covariance.
-Pure numpy, no I/O.
+So an edge mixture is either its own colour or "nothing", never a confident wrong colour,
+and a reading that fits no colour ("unknown": a stain, a shadow, light the calibration never
+saw) is "nothing". Each colour's Gaussian also allows a frame-to-frame brightness change
+(flicker, exposure jitter) along its own brightness direction: on a patch no floor is in
+view, so such changes are not normalised away. Pure numpy, no I/O.
 """
 
 from __future__ import annotations
@@ -30,7 +28,7 @@ from missions.schema import ColourReading, LineDetector
 from perception.colour import NOTHING, Classification
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
-from perception.normalise import GREY_RANGE, Background, presence
+from perception.normalise import GREY_RANGE, MIN_SPAN, Background, presence
 
 
 @dataclass(frozen=True)
@@ -48,8 +46,9 @@ class ColourModel:
     """Everything the classifier needs from a calibration file.
 
     ``spread`` (normalised units) is added to every class's standard deviation: the light
-    and patches a run meets vary more than one lap shows. ``gate`` and ``margin`` are in
-    units of that metric (standard deviations). ``read_share`` is the share of patch-like
+    and patches a run meets vary more than one lap shows; ``brightness`` is the relative
+    frame-to-frame brightness change allowed on a patch. ``gate`` and ``margin`` are in
+    standard deviations of each class's Gaussian. ``read_share`` is the share of patch-like
     frames the classifier read as a colour on the lap (the run's fit is judged against it).
     """
 
@@ -60,6 +59,7 @@ class ColourModel:
     gate: float
     margin: float
     read_share: float = 1.0
+    brightness: float = 0.06
 
 
 @dataclass(frozen=True)
@@ -79,42 +79,57 @@ class ColourDecider:
         self.names = list(model.classes)
         self.gate = float(model.gate if gate is None else gate)
         self.margin = float(model.margin if margin is None else margin)
-        extra = model.spread**2 * np.eye(3)
-        covs = [c.cov + extra for c in model.classes.values()]
-        self._own_inv = [np.linalg.inv(c) for c in covs]
-        pooled = np.mean(covs, axis=0)
-        vals, vecs = np.linalg.eigh(pooled)
-        self.whiten = vecs @ np.diag(1.0 / np.sqrt(vals)) @ vecs.T
-        self._means = np.array([c.mean for c in model.classes.values()])
-        self._w_means = self._means @ self.whiten.T
-        self._w_floor = self.whiten @ np.ones(3)
-        self._w_line = np.zeros(3)
-        self._w_grey = (self.whiten @ np.full(3, GREY_RANGE[0]), self.whiten @ np.full(3, GREY_RANGE[1]))
+        means = np.array([c.mean for c in model.classes.values()]).reshape(-1, 3)
+        # a patch reading x scaled by (1 + e) moves by e * x / (floor - line) = e * (y + line / (floor - line))
+        tape = np.asarray(model.line_rgb, dtype=np.float64)
+        lam = tape / np.maximum(np.asarray(model.floor_rgb, dtype=np.float64) - tape, MIN_SPAN)
+        lam = np.where(np.isfinite(lam), lam, 0.0)
+        whitens = []
+        for c, m in zip(model.classes.values(), means):
+            d = m + lam
+            cov = c.cov + model.spread**2 * np.eye(3) + model.brightness**2 * np.outer(d, d)
+            vals, vecs = np.linalg.eigh((cov + cov.T) / 2.0)
+            whitens.append(vecs @ np.diag(1.0 / np.sqrt(np.maximum(vals, 1e-12))) @ vecs.T)
+        self._means = means
+        self._whiten = np.array(whitens).reshape(-1, 3, 3)  # (K, 3, 3): y -> class k's standard units
+        # every class's metric applied to every mean, the floor and the grey line's ends
+        self._w_means = np.einsum("kij,qj->kqi", self._whiten, means)  # (K, K, 3)
+        self._w_floor = self._whiten @ np.ones(3)  # (K, 3)
+        self._w_dark = self._whiten @ np.full(3, GREY_RANGE[0])
+        self._w_bright = self._whiten @ np.full(3, GREY_RANGE[1])
+        self._zero = np.zeros(3)
+
+    def own_distances(self, y: np.ndarray) -> np.ndarray:
+        """Mahalanobis distance of ``y`` to every class, in that class's metric."""
+        return np.linalg.norm(np.einsum("kij,kj->ki", self._whiten, y - self._means), axis=1)
 
     def own_distance(self, y: np.ndarray, i: int) -> float:
-        d = y - self._means[i]
-        return float(np.sqrt(max(d @ self._own_inv[i] @ d, 0.0)))
+        return float(np.linalg.norm(self._whiten[i] @ (np.asarray(y, dtype=np.float64) - self._means[i])))
+
+    def alternative(self, y: np.ndarray, k: int) -> float:
+        """In class k's metric: the distance to the nearest explanation without k."""
+        w = self._whiten[k] @ y
+        best = _segment_distance(w, self._w_dark[k], self._w_bright[k])
+        for q in range(len(self.names)):
+            if q != k:
+                best = min(best, _triangle_distance(w, self._w_means[k, q], self._w_floor[k], self._zero))
+        return best
 
     def decide(self, y: np.ndarray) -> CalibratedClassification:
         y = np.asarray(y, dtype=np.float64)
-        w = self.whiten @ y
-        pure = np.linalg.norm(self._w_means - w, axis=1)
-        edge = np.array([_triangle_distance(w, m, self._w_floor, self._w_line) for m in self._w_means])
-        background = _segment_distance(w, *self._w_grey)
+        own = self.own_distances(y)
         patchiness = presence(y)
-        nearest_class = int(np.argmin(pure))
-        fit = self.own_distance(y, nearest_class)
-        owner = int(np.argmin(edge))
-        if not edge[owner] < background - 1e-9:  # floor and tape alone explain it as well
-            return CalibratedClassification(NOTHING, fit, float(edge[owner]), NOTHING, patchiness, fit,
-                                            fit <= self.gate)
-        own = self.own_distance(y, owner)
-        others = np.delete(edge, owner)
-        alternative = min(background, float(others.min())) if others.size else background
-        name = self.names[owner]
-        ok = own <= self.gate and alternative - pure[owner] >= self.margin
-        return CalibratedClassification(name if ok else NOTHING, own, alternative, name, patchiness, fit,
-                                        fit <= self.gate)
+        nearest = int(np.argmin(own))
+        fit = float(own[nearest])
+        alt = float("nan")
+        for k in np.argsort(own):
+            if own[k] > self.gate:
+                break
+            alt = self.alternative(y, int(k))
+            if alt - own[k] >= self.margin:
+                return CalibratedClassification(self.names[k], float(own[k]), alt, self.names[k], patchiness,
+                                                fit, True)
+        return CalibratedClassification(NOTHING, fit, alt, self.names[nearest], patchiness, fit, fit <= self.gate)
 
 
 class CalibratedClassifier:

@@ -37,6 +37,9 @@ MIN_GATE = 5.0
 GATE_FACTOR = 1.5
 #: The best explanation must beat the best one without the chosen colour by this (std devs).
 MARGIN = 1.5
+#: Frame-to-frame brightness change allowed on a patch (relative): mains flicker and
+#: exposure jitter, which the floor followed between patches cannot normalise away.
+BRIGHTNESS = 0.06
 #: Share of each patch episode, at both ends, left out of the class models (edges).
 TRIM = 0.2
 #: Episodes shorter than this are specks; gaps up to MAX_GAP frames inside one are bridged.
@@ -195,15 +198,15 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     classes = fit_classes(episodes, y, names)
     floor = np.median([f.floor for f in frames], axis=0)
     line = np.median([f.line for f in frames], axis=0)
-    provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN)
+    provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN, 1.0, BRIGHTNESS)
     decider = ColourDecider(provisional)
     own = [decider.own_distance(y[i], names.index(e.label)) for e in episodes for i in e.interior]
     gate = max(MIN_GATE, GATE_FACTOR * float(np.percentile(own, 99))) if own else MIN_GATE
-    decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN))
+    decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN, 1.0, BRIGHTNESS))
     decisions = [decider.decide(v) for v in y]
     patchy = [d for d in decisions if d.presence >= PRESENCE_THRESHOLD]
     read_share = sum(d.colour != NOTHING for d in patchy) / len(patchy) if patchy else 1.0
-    model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share)
+    model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share, BRIGHTNESS)
     counts = confusion_counts(episodes, decisions, names, readings, enter_frames)
     measurement = smoothed(counts, names)
     detection = detection_stats(episodes, decisions, enter_frames, read_share, len(frames))

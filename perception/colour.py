@@ -164,7 +164,7 @@ def make_classifier(spec: ThresholdColours | NearestColours | CalibratedColours)
     if isinstance(spec, CalibratedColours):
         from perception.calibrated import CalibratedClassifier  # it builds on this module
 
-        if spec.model is None:
+        if spec.model is None or not all(np.all(np.isfinite(c.mean)) for c in spec.model.classes.values()):
             raise ValueError("colours.method 'calibrated': the calibration was not loaded (load the mission with "
                              "missions.loader.load_mission)")
         return CalibratedClassifier(spec.model, rate=spec.floor_tracking_rate, track=spec.track_floor,

@@ -27,7 +27,10 @@ def validator() -> jsonschema.Draft202012Validator:
     return jsonschema.Draft202012Validator(schema)
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "missions").glob("*.yaml")))
+SHIPPED = sorted(p.name for p in (ROOT / "missions").glob("*.yaml") if not p.name.startswith("_"))  # not scratch files
+
+
+@pytest.mark.parametrize("name", SHIPPED)
 def test_the_schema_accepts_the_shipped_missions(validator: jsonschema.Draft202012Validator, name: str) -> None:
     data = yaml.safe_load((ROOT / "missions" / name).read_text())
     assert [e.message for e in validator.iter_errors(data)] == []

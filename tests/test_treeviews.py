@@ -15,7 +15,7 @@ from missions.loader import load_mission
 from missions.treeviews import flatten, ports, to_btcpp_xml, to_dot, to_svg
 
 ROOT = Path(__file__).resolve().parents[1]
-MISSIONS = sorted(p.name for p in (ROOT / "missions").glob("*.yaml"))
+MISSIONS = sorted(p.name for p in (ROOT / "missions").glob("*.yaml") if not p.name.startswith("_"))  # not scratch files
 
 
 def tree(name: str = "lab.yaml"):
@@ -85,23 +85,23 @@ def test_xml_maps_memory_onto_bt_cpp_controls_and_carries_the_mission_settings()
     assert described["cruise_speed"] == "Forward speed, m/s."
 
 
-def test_svg_draws_every_node_without_graphviz_and_no_boxes_overlap() -> None:
+@pytest.mark.parametrize("direction", ["down", "right", "auto"])
+def test_svg_draws_every_node_without_graphviz_and_no_boxes_overlap(direction: str) -> None:
     root = tree()
-    svg = ET.fromstring(to_svg(root))
+    svg = ET.fromstring(to_svg(root, direction))
     ns = {"s": "http://www.w3.org/2000/svg"}
     texts = [t.text for t in svg.findall("s:text", ns)]
     names = [n.name for n in flatten(root)]
     assert all(name in texts for name in names)
-    boxes = svg.findall("s:rect", ns)[1:]  # the first is the background
+    boxes = [(float(b.get("x")), float(b.get("y")), float(b.get("width")), float(b.get("height")))
+             for b in svg.findall("s:rect", ns)[1:]]  # the first is the background
     assert len(boxes) == len(names)
-    spans: dict[float, list[tuple[float, float]]] = {}
-    for b in boxes:
-        x, w = float(b.get("x")), float(b.get("width"))
-        spans.setdefault(float(b.get("y")), []).append((x, x + w))
-    for row in spans.values():
-        row.sort()
-        assert all(a[1] <= b[0] for a, b in zip(row, row[1:])), row
-    assert float(svg.get("width")) >= max(end for row in spans.values() for _, end in row)
+    for i, (x, y, w, h) in enumerate(boxes):
+        assert x >= 0 and y >= 0 and x + w <= float(svg.get("width")) and y + h <= float(svg.get("height"))
+        for (x2, y2, w2, h2) in boxes[i + 1:]:
+            assert x + w <= x2 or x2 + w2 <= x or y + h <= y2 or y2 + h2 <= y, "two boxes overlap"
+    if direction == "auto":  # the lab tree is too wide top-down for a page: drawn left to right
+        assert float(svg.get("width")) <= 1200 < float(ET.fromstring(to_svg(root, "down")).get("width"))
 
 
 @pytest.mark.filterwarnings("ignore:.*deprecated")  # pydot's own parser uses old pyparsing names

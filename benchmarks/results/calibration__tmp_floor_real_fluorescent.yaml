@@ -1,20 +1,21 @@
-# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T22:57:56
+# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T23:05:02
 # from a simulated lap (seed 101, light: fluorescent).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration__tmp_floor_real_fluorescent.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T22:57:56'
+created: '2026-12-13T23:05:02'
 source: {kind: sim, mission: missions/_tmp_floor_real.yaml, seed: 101, lighting: fluorescent}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
 floor: [145.29, 152.0, 133.02]
 line: [66.73, 70.23, 63.53]
 spread: 0.05
+brightness: 0.06
 gate: 5.0
 margin: 1.5
-read_share: 0.9131
+read_share: 0.9104
 classes:
   green:
     mean: [0.62694, 0.99113, 0.71104]
@@ -27,7 +28,7 @@ classes:
   orange:
     mean: [1.36507, 0.67887, 0.36142]
     cov:
-    - [0.01112887, 0.00771221, 0.00638499]
+    - [0.0111289, 0.00771221, 0.00638499]
     - [0.00771221, 0.00534699, 0.0044299]
     - [0.00638499, 0.0044299, 0.00367454]
     samples: 111
@@ -35,7 +36,7 @@ classes:
   yellow:
     mean: [1.21934, 1.2118, 0.67772]
     cov:
-    - [0.01004994, 0.00988793, 0.00768017]
+    - [0.0100499, 0.00988793, 0.00768017]
     - [0.00988793, 0.00972869, 0.00755599]
     - [0.00768017, 0.00755599, 0.0058713]
     samples: 108
@@ -51,15 +52,15 @@ classes:
 measurement_model:
   green: {green: 0.942028, orange: 0.014493, yellow: 0.014493, blue: 0.014493, nothing: 0.014493}
   orange: {green: 0.018182, orange: 0.927272, yellow: 0.018182, blue: 0.018182, nothing: 0.018182}
-  yellow: {green: 0.018519, orange: 0.018519, yellow: 0.925924, blue: 0.018519, nothing: 0.018519}
+  yellow: {green: 0.018868, orange: 0.018868, yellow: 0.924528, blue: 0.018868, nothing: 0.018868}
   blue: {green: 0.017857, orange: 0.017857, yellow: 0.017857, blue: 0.928572, nothing: 0.017857}
 confusion_counts:
   green: {green: 64, orange: 0, yellow: 0, blue: 0, nothing: 0}
   orange: {green: 0, orange: 50, yellow: 0, blue: 0, nothing: 0}
-  yellow: {green: 0, orange: 0, yellow: 49, blue: 0, nothing: 0}
+  yellow: {green: 0, orange: 0, yellow: 48, blue: 0, nothing: 0}
   blue: {green: 0, orange: 0, yellow: 0, blue: 51, nothing: 0}
 detection: {patches: 13, patches_entered: 13, frames_per_patch: 58.0, frames_to_enter: 4.0, wrong_colour_frames: 0, background_frames: 1037,
-  background_read_as_colour: 0, patch_frames_read: 0.9131, recommended_enter_frames: 2, frames: 1785}
+  background_read_as_colour: 0, patch_frames_read: 0.9104, recommended_enter_frames: 2, frames: 1785}
 accuracy:
   frames_right: 1.0
   double_checks_right: 1.0
@@ -67,7 +68,7 @@ accuracy:
   per_colour:
     green: {patches: 4, frames: 136, frames_right: 1.0, double_checks: 64, double_checks_right: 1.0}
     orange: {patches: 3, frames: 111, frames_right: 1.0, double_checks: 50, double_checks_right: 1.0}
-    yellow: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
+    yellow: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
     blue: {patches: 3, frames: 107, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
 lap:
   first_office: 0

@@ -1,17 +1,18 @@
-# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T22:59:54
+# Colour calibration for /work/main/missions/_tmp_floor_real.yaml, written by `mission calibrate` on 2026-12-13T23:03:23
 # from a simulated lap (seed 101, light: night).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration__tmp_floor_real_night.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T22:59:54'
+created: '2026-12-13T23:03:23'
 source: {kind: sim, mission: missions/_tmp_floor_real.yaml, seed: 101, lighting: night}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
 floor: [90.35, 82.28, 68.17]
 line: [40.07, 36.94, 31.28]
 spread: 0.05
+brightness: 0.06
 gate: 5.0
 margin: 1.5
 read_share: 0.9166
@@ -19,44 +20,44 @@ classes:
   green:
     mean: [0.64517, 0.97002, 0.73081]
     cov:
-    - [5.579e-05, 7.965e-05, 6.528e-05]
-    - [7.965e-05, 0.00011647, 9.429e-05]
-    - [6.528e-05, 9.429e-05, 7.697e-05]
+    - [5.57917e-05, 7.96534e-05, 6.52808e-05]
+    - [7.96534e-05, 0.000116471, 9.42886e-05]
+    - [6.52808e-05, 9.42886e-05, 7.69668e-05]
     samples: 135
     patches: 4
   orange:
     mean: [1.30518, 0.68657, 0.43034]
     cov:
-    - [4.85e-06, 2.83e-06, -3.4e-06]
-    - [2.83e-06, 1.75e-06, -1.56e-06]
-    - [-3.4e-06, -1.56e-06, 4.72e-06]
+    - [4.85493e-06, 2.83238e-06, -3.39751e-06]
+    - [2.83238e-06, 1.74623e-06, -1.55743e-06]
+    - [-3.39751e-06, -1.55743e-06, 4.7175e-06]
     samples: 109
     patches: 3
   yellow:
     mean: [1.20219, 1.18978, 0.73788]
     cov:
-    - [1.28e-06, 1.95e-06, -8.6e-07]
-    - [1.95e-06, 3.18e-06, -2.01e-06]
-    - [-8.6e-07, -2.01e-06, 3.01e-06]
+    - [1.28176e-06, 1.94951e-06, -8.5617e-07]
+    - [1.94951e-06, 3.18309e-06, -2.01065e-06]
+    - [-8.5617e-07, -2.01065e-06, 3.00768e-06]
     samples: 107
     patches: 3
   blue:
     mean: [0.53801, 0.74142, 1.0634]
     cov:
-    - [3.88e-06, 4.93e-06, 4.5e-06]
-    - [4.93e-06, 6.38e-06, 5.77e-06]
-    - [4.5e-06, 5.77e-06, 5.35e-06]
+    - [3.8757e-06, 4.93307e-06, 4.49635e-06]
+    - [4.93307e-06, 6.37559e-06, 5.77215e-06]
+    - [4.49635e-06, 5.77215e-06, 5.34526e-06]
     samples: 106
     patches: 3
 measurement_model:
   green: {green: 0.942028, orange: 0.014493, yellow: 0.014493, blue: 0.014493, nothing: 0.014493}
   orange: {green: 0.017857, orange: 0.928572, yellow: 0.017857, blue: 0.017857, nothing: 0.017857}
-  yellow: {green: 0.018868, orange: 0.018868, yellow: 0.924528, blue: 0.018868, nothing: 0.018868}
+  yellow: {green: 0.018519, orange: 0.018519, yellow: 0.925924, blue: 0.018519, nothing: 0.018519}
   blue: {green: 0.017857, orange: 0.017857, yellow: 0.017857, blue: 0.928572, nothing: 0.017857}
 confusion_counts:
   green: {green: 64, orange: 0, yellow: 0, blue: 0, nothing: 0}
   orange: {green: 0, orange: 51, yellow: 0, blue: 0, nothing: 0}
-  yellow: {green: 0, orange: 0, yellow: 48, blue: 0, nothing: 0}
+  yellow: {green: 0, orange: 0, yellow: 49, blue: 0, nothing: 0}
   blue: {green: 0, orange: 0, yellow: 0, blue: 51, nothing: 0}
 detection: {patches: 13, patches_entered: 13, frames_per_patch: 57.0, frames_to_enter: 4.0, wrong_colour_frames: 0, background_frames: 1044,
   background_read_as_colour: 0, patch_frames_read: 0.9166, recommended_enter_frames: 2, frames: 1787}
@@ -67,7 +68,7 @@ accuracy:
   per_colour:
     green: {patches: 4, frames: 135, frames_right: 1.0, double_checks: 64, double_checks_right: 1.0}
     orange: {patches: 3, frames: 109, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
-    yellow: {patches: 3, frames: 107, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
+    yellow: {patches: 3, frames: 107, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
     blue: {patches: 3, frames: 106, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
 lap:
   first_office: 0

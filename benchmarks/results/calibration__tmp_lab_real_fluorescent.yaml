@@ -1,20 +1,21 @@
-# Colour calibration for /work/main/missions/_tmp_lab_real.yaml, written by `mission calibrate` on 2026-12-13T22:58:54
+# Colour calibration for /work/main/missions/_tmp_lab_real.yaml, written by `mission calibrate` on 2026-12-13T23:05:52
 # from a simulated lap (seed 101, light: fluorescent).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration__tmp_lab_real_fluorescent.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T22:58:54'
+created: '2026-12-13T23:05:52'
 source: {kind: sim, mission: missions/_tmp_lab_real.yaml, seed: 101, lighting: fluorescent}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
 floor: [145.54, 152.24, 133.29]
 line: [67.46, 70.95, 64.07]
 spread: 0.05
+brightness: 0.06
 gate: 5.0
 margin: 1.5
-read_share: 0.9209
+read_share: 0.9154
 classes:
   green:
     mean: [0.62134, 0.98907, 0.7065]
@@ -27,7 +28,7 @@ classes:
   orange:
     mean: [1.35506, 0.66801, 0.35182]
     cov:
-    - [0.01120709, 0.00775589, 0.00640986]
+    - [0.0112071, 0.00775589, 0.00640986]
     - [0.00775589, 0.00536821, 0.00443698]
     - [0.00640986, 0.00443698, 0.00366782]
     samples: 108
@@ -35,7 +36,7 @@ classes:
   yellow:
     mean: [1.21552, 1.20819, 0.67197]
     cov:
-    - [0.01013161, 0.00998545, 0.00774096]
+    - [0.0101316, 0.00998545, 0.00774096]
     - [0.00998545, 0.00984165, 0.00762943]
     - [0.00774096, 0.00762943, 0.00591458]
     samples: 103
@@ -50,25 +51,25 @@ classes:
     patches: 3
 measurement_model:
   green: {green: 0.942856, orange: 0.014286, yellow: 0.014286, blue: 0.014286, nothing: 0.014286}
-  orange: {green: 0.018519, orange: 0.925924, yellow: 0.018519, blue: 0.018519, nothing: 0.018519}
+  orange: {green: 0.018868, orange: 0.924528, yellow: 0.018868, blue: 0.018868, nothing: 0.018868}
   yellow: {green: 0.018868, orange: 0.018868, yellow: 0.924528, blue: 0.018868, nothing: 0.018868}
-  blue: {green: 0.017857, orange: 0.017857, yellow: 0.017857, blue: 0.928572, nothing: 0.017857}
+  blue: {green: 0.018519, orange: 0.018519, yellow: 0.018519, blue: 0.925924, nothing: 0.018519}
 confusion_counts:
   green: {green: 65, orange: 0, yellow: 0, blue: 0, nothing: 0}
-  orange: {green: 0, orange: 49, yellow: 0, blue: 0, nothing: 0}
+  orange: {green: 0, orange: 48, yellow: 0, blue: 0, nothing: 0}
   yellow: {green: 0, orange: 0, yellow: 48, blue: 0, nothing: 0}
-  blue: {green: 0, orange: 0, yellow: 0, blue: 51, nothing: 0}
+  blue: {green: 0, orange: 0, yellow: 0, blue: 49, nothing: 0}
 detection: {patches: 13, patches_entered: 13, frames_per_patch: 57.0, frames_to_enter: 4.0, wrong_colour_frames: 0, background_frames: 1183,
-  background_read_as_colour: 0, patch_frames_read: 0.9209, recommended_enter_frames: 2, frames: 1916}
+  background_read_as_colour: 0, patch_frames_read: 0.9154, recommended_enter_frames: 2, frames: 1916}
 accuracy:
   frames_right: 1.0
   double_checks_right: 1.0
   labels_match_truth: 13/13
   per_colour:
     green: {patches: 4, frames: 135, frames_right: 1.0, double_checks: 65, double_checks_right: 1.0}
-    orange: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
+    orange: {patches: 3, frames: 108, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
     yellow: {patches: 3, frames: 103, frames_right: 1.0, double_checks: 48, double_checks_right: 1.0}
-    blue: {patches: 3, frames: 105, frames_right: 1.0, double_checks: 51, double_checks_right: 1.0}
+    blue: {patches: 3, frames: 105, frames_right: 1.0, double_checks: 49, double_checks_right: 1.0}
 lap:
   first_office: 0
   patches:
