@@ -5,7 +5,8 @@ bridges a short gap in the tape. When that is not enough, the tape was left behi
 too sharp for the controller, a slip or a kidnap put the robot off it. So the search reverses
 (on odometry, holding the heading) to where the line was last seen, then turns in place,
 first towards the side the line was last seen on: the camera, ahead of the axle, sweeps an
-arc across the tape. If the line is lost again at the same place, what the search found
+arc across the tape. Tape seen at one side of the image is crept towards, steering onto it,
+until it is in the middle. If the line is lost again at the same place, what the search found
 leads nowhere (a long gap, a patch that was not recognised): the next search drives straight
 on past the place instead. If that finds nothing either, or the line is lost there a third
 time, the robot stops and the mission fails rather than wander off or shuttle for ever.
@@ -25,8 +26,10 @@ Status = py_trees.common.Status
 
 #: A sighting wider than this share of the image is the tape seen across, not along: not found.
 MAX_WIDTH_SHARE = 2.0 / 3.0
-#: The line counts as found within this share of the image width either side of the middle.
-CENTRE_SHARE = 0.25
+#: The line counts as found within this share of the half width from the middle ...
+CENTRED = 0.5
+#: ... seen farther out, the robot creeps towards it (up to this far per search), steering to it.
+CREEP_M = 0.5
 TOLERANCE_RAD = math.radians(2.0)
 #: A search starting this close to where the previous one found the line is a repeat ...
 REPEAT_RADIUS_M = 0.5
@@ -71,6 +74,7 @@ class SearchLine(MissionBehaviour):
         self._heading = 0.0
         self._found_at: tuple[float, float] | None = None  # odometry where the last search succeeded
         self._repeats = 0
+        self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
@@ -86,6 +90,7 @@ class SearchLine(MissionBehaviour):
         else:
             self._repeats = 0
         self._start_leg(odo.x, odo.y, odo.theta)
+        self._crept, self._creeping = 0.0, False
         if self._repeats == 0:
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
@@ -119,10 +124,19 @@ class SearchLine(MissionBehaviour):
         line = state.line
         odo = self.hal.odometry()
         assert odo is not None
-        if state.new_frame and self._line_ahead():
+        offset = self._line_offset()
+        if offset is not None and abs(offset) <= CENTRED:
             self._found_at = (odo.x, odo.y)
             state.event(self.hal.now(), "search_done", found=True)
             return Status.SUCCESS
+        if offset is not None and self._crept < CREEP_M:  # in view at one side: creep towards it
+            self._crept += math.dist(self._last_xy, (odo.x, odo.y)) if self._creeping else 0.0
+            self._creeping, self._last_xy = True, (odo.x, odo.y)
+            self.hal.command(self.cfg.speed, self.cfg.angular_speed * offset)
+            return Status.RUNNING
+        if self._creeping:  # out of view again: the legs go on from here
+            self._creeping = False
+            self._start_leg(odo.x, odo.y)
         while self._legs:
             kind, goal = self._legs[0]
             if kind in ("back", "ahead"):
@@ -143,13 +157,16 @@ class SearchLine(MissionBehaviour):
         return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
                           f"{self.cfg.sweep_deg:g} deg each way")
 
-    def _line_ahead(self) -> bool:
-        """The tape seen along the robot, near the middle of the image (at the edge it slips away again)."""
+    def _line_offset(self) -> float | None:
+        """Where the tape is seen, -1 (right edge) .. 1 (left edge), or None when it is not in view
+        (or seen across rather than along the robot)."""
         line, frame = self.state.line, self.state.frame
         if line is None or not line.found or line.position_px is None or frame is None:
-            return False
-        width = frame.image.shape[1]
-        return line.width_px <= MAX_WIDTH_SHARE * width and abs(line.position_px - width / 2.0) <= CENTRE_SHARE * width
+            return None
+        half = frame.image.shape[1] / 2.0
+        if line.width_px > MAX_WIDTH_SHARE * 2 * half:
+            return None
+        return max(-1.0, min(1.0, (half - line.position_px) / half))
 
     def _fail(self, reason: str) -> Status:
         self.hal.stop()

@@ -1,15 +1,17 @@
 """Calibrate once under one light, then run under every other light: the issue-4 done-when matrix.
 
     python benchmarks/calibration.py                       # both worlds, 20 seeds, all lights
-    python benchmarks/calibration.py --seeds 1-3 --worlds missions/lab.yaml
+    python benchmarks/calibration.py --seeds 1-3 --worlds generated
 
-For each world (the generated lab loop and the floor-image world) a simulated calibration
-lap runs under ``--calibrate-under`` (default fluorescent, a typical lab); then the mission
-runs with that calibration (calibrated classifier, learned measurement model) under every
-other lighting preset and under drift (ramps and exposure steps through several presets
-during the run), and the same mission with the report's Table 1 thresholds and Table 4
-model (missions/seed.yaml) side by side. Results go to benchmarks/results/calibration.json;
-the markdown table printed at the end is the one in README.md.
+The mission is missions/lab_calibrated.yaml (the lab round with calibrated colours and a
+camera with realistic optics), on two worlds: its generated loop, and the floor image of
+missions/lab_floor.yaml. For each world a simulated calibration lap runs under
+``--calibrate-under`` (default fluorescent, a typical lab); then the mission runs with that
+calibration (calibrated classifier, learned measurement model) under every other lighting
+preset and under drift (ramps and exposure steps through several presets during the run),
+and the same mission with the report's Table 1 thresholds and Table 4 model
+(missions/seed.yaml) side by side. Results go to benchmarks/results/calibration.json; the
+markdown table printed at the end is the one in README.md.
 """
 
 from __future__ import annotations
@@ -36,7 +38,9 @@ from missions.compiler import compile_mission  # noqa: E402
 from missions.loader import LoadedMission, load_mission_text  # noqa: E402
 from missions.runner import run_mission  # noqa: E402
 
-WORLDS = ["missions/lab.yaml", "missions/lab_floor.yaml"]
+MISSION = "missions/lab_calibrated.yaml"
+#: World name -> the mission whose sim.world is used (None: the mission's own generated loop).
+WORLDS: dict[str, str | None] = {"generated": None, "floor image": "missions/lab_floor.yaml"}
 PRESETS = ["neutral", "sunny", "cloudy", "night", "fluorescent"]
 #: Light that changes during the run: slow ramps between presets and sudden exposure steps.
 DRIFT: dict[str, Any] = {"preset": "cloudy", "changes": [
@@ -63,9 +67,12 @@ def lighting_for(condition: str) -> dict[str, Any]:
 
 def variant(world: str, lighting: dict[str, Any], colours: str, calibration: Path | None = None, *,
             required: bool = True) -> LoadedMission:
-    """The world's mission under ``lighting`` with calibrated colours or the report's thresholds."""
-    path = ROOT / world
+    """The mission on ``world`` under ``lighting``, with calibrated colours or the report's thresholds."""
+    path = ROOT / MISSION
     data = yaml.safe_load(path.read_text())
+    source = WORLDS[world]
+    if source is not None:  # same folder, so relative image paths still hold
+        data["sim"]["world"] = yaml.safe_load((ROOT / source).read_text())["sim"]["world"]
     data["sim"]["lighting"] = lighting
     if colours == "calibrated":
         assert calibration is not None
@@ -93,7 +100,7 @@ def calibrate(world: str, preset: str, seed: int, out: Path) -> dict[str, Any]:
     frames, lap = cal.drive_lap(mission, backend(mission, seed))
     result = cal.save(mission, cal.fit(mission, frames),
                       {"kind": "sim", "mission": world, "seed": seed, "lighting": preset}, out)
-    return {"file": str(out.relative_to(ROOT)), "lap_s": round(lap.sim_time_s, 1),
+    return {"file": str(out.relative_to(ROOT)), "lap_s": round(lap.sim_time_s, 1), "seed": seed,
             "patches": len(result.calibration.episodes), "accuracy": result.calibration.accuracy,
             "measurement_model": result.calibration.measurement}
 
@@ -128,7 +135,7 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--worlds", nargs="*", default=WORLDS)
+    p.add_argument("--worlds", nargs="*", default=list(WORLDS), choices=list(WORLDS))
     p.add_argument("--seeds", default="1-20")
     p.add_argument("--calibrate-under", default="fluorescent", choices=PRESETS)
     p.add_argument("--calibration-seed", type=int, default=101, help="seed of the calibration lap (not a run seed)")
@@ -139,12 +146,13 @@ def main() -> int:
     conditions = [c for c in PRESETS if c != args.calibrate_under] + ["drift"]
     results: dict[str, Any] = {
         "date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-        "python": platform.python_version(), "seeds": [seeds[0], seeds[-1]], "calibrated_under": args.calibrate_under,
+        "python": platform.python_version(), "mission": MISSION, "seeds": [seeds[0], seeds[-1]],
+        "calibrated_under": args.calibrate_under,
         "drift": DRIFT, "max_time_s": MAX_TIME_S, "worlds": {},
     }
     started = time.monotonic()
     for world in args.worlds:
-        stem = Path(world).stem
+        stem = world.replace(" ", "_")
         cal_file = ROOT / "benchmarks" / "results" / f"calibration_{stem}_{args.calibrate_under}.yaml"
         entry: dict[str, Any] = {"calibration": calibrate(world, args.calibrate_under, args.calibration_seed, cal_file),
                                  "conditions": {}}
@@ -156,15 +164,26 @@ def main() -> int:
                 mission = variant(world, lighting_for(condition), method, cal_file)
                 runs = [run_one(mission, seed) for seed in seeds]
                 entry["conditions"][condition][method] = {"summary": summarise(runs), "runs": runs}
-                print(f"  {condition:12} {method:10} {json.dumps(summarise(runs))}  [{time.monotonic() - started:.0f} s]",
+                elapsed = time.monotonic() - started
+                print(f"  {condition:12} {method:10} {json.dumps(summarise(runs))}  [{elapsed:.0f} s]",
                       file=sys.stderr)
         results["worlds"][world] = entry
+    results["offices_to_localize"] = {
+        world: {method: _median([r["offices_to_localize"] for c in entry["conditions"].values()
+                                 for r in c.get(method, {}).get("runs", [])]) for method in args.methods}
+        for world, entry in results["worlds"].items()}
     results["wall_s"] = round(time.monotonic() - started, 1)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1))
     print(table(results))
     return 0
+
+
+def _median(values: list[int | None]) -> dict[str, Any]:
+    """Median over the runs that localized, and how many did (runs that never do have no count)."""
+    done = [v for v in values if v is not None]
+    return {"median": statistics.median(done) if done else None, "localized": len(done), "runs": len(values)}
 
 
 def table(results: dict[str, Any]) -> str:
@@ -177,7 +196,7 @@ def table(results: dict[str, Any]) -> str:
         for condition, methods in entry["conditions"].items():
             c = methods.get("calibrated", {}).get("summary", {})
             t = methods.get("thresholds", {}).get("summary", {})
-            lines.append(f"| {Path(world).name} | {condition} | {c.get('all_targets_no_false', '-')} "
+            lines.append(f"| {world} | {condition} | {c.get('all_targets_no_false', '-')} "
                          f"| {c.get('false_deliveries', '-')} | {c.get('median_offices_to_localize', '-')} "
                          f"| {t.get('all_targets_no_false', '-')} | {t.get('false_deliveries', '-')} |")
     return "\n".join(lines)

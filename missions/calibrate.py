@@ -12,9 +12,10 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import cv2
+import numpy as np
 import py_trees
 
 from behaviours.conditions import CameraStale, OnPatch
@@ -92,7 +93,8 @@ def read_recording(mission: LoadedMission, path: Path) -> list[LapFrame]:
     return reader.frames
 
 
-def _images(path: Path, fps: float):  # -> Iterator[tuple[float, np.ndarray]]
+def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
+    """(time, RGB image) of each frame of a video file or an image folder."""
     if path.is_dir():
         files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
         if not files:
@@ -176,7 +178,8 @@ def report(result: CalibrateResult) -> list[str]:
     """What the user reads: the match, per-colour accuracy, the model and where it went."""
     cal, data = result.calibration, result.data
     det, acc = cal.detection, cal.accuracy
-    lines = [f"calibrated {len(cal.episodes)} patches; the lap matches the map (first patch: office {cal.first_office})"]
+    lines = [f"calibrated {len(cal.episodes)} patches; the lap matches the map "
+             f"(first patch: office {cal.first_office})"]
     lines += [f"note: {n}" for n in cal.notes]
     lines.append(f"  {'colour':<8} {'patches':>7} {'frames right':>13} {'double-checks right':>20}  normalised mean")
     for name, c in data["classes"].items():

@@ -54,8 +54,10 @@ class CalibrationFile(Strict):
     line: RGB = Field(description="Tape colour as the camera saw it on the lap.")
     spread: Positive = Field(description="Standard deviation added to every class (normalised units).")
     brightness: NonNegative = Field(description="Relative frame-to-frame brightness change allowed on a patch.")
-    gate: Positive = Field(description="Reject gate: readings farther than this (std devs) from every colour are 'nothing'.")
-    margin: NonNegative = Field(description="The best colour must beat the best explanation without it by this (std devs).")
+    gate: Positive = Field(
+        description="Reject gate: readings farther than this (std devs) from every colour are 'nothing'.")
+    margin: NonNegative = Field(
+        description="The best colour must beat the best explanation without it by this (std devs).")
     read_share: Probability = Field(description="Share of patch-like frames read as a colour on the lap.")
     classes: dict[str, ClassEntry] = Field(min_length=1, description="Colour name -> model.")
     measurement_model: dict[str, dict[str, Probability]] = Field(
@@ -135,7 +137,8 @@ def _check(cal: CalibrationFile, positions: PositionIndex) -> None:
                                field=f"measurement_model.{name}")
 
 
-def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Path, *, required: bool = True) -> Mission:
+def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Path, *,
+                       required: bool = True) -> Mission:
     """The mission with its calibration loaded into ``colours`` and, if it asks for it, its
     measurement model taken from the calibration.
 
@@ -238,8 +241,8 @@ def write_calibration(path: Path, data: dict[str, Any], *, mission_file: str, re
         f"# from {origin}.",
         f"# Lap: {len(data['lap']['patches'])} patches matched to the map; patch-middle frames read right: "
         f"{_pct(acc['frames_right'])}, double-checks read right: {_pct(acc['double_checks_right'])}"
-        + (f", labels agree with the simulator for {acc['labels_match_truth']} patches." if acc.get("labels_match_truth")
-           else "."),
+        + (f", labels agree with the simulator for {acc['labels_match_truth']} patches."
+           if acc.get("labels_match_truth") else "."),
         "# Use it from the mission:",
         f"#   colours: {{method: calibrated, file: {reference}}}",
         "#   localization: {measurement_model: calibration, ...}",

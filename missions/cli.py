@@ -109,6 +109,14 @@ class Progress:
             return "camera frames back: resuming"
         if kind == "line_lost":
             return "line lost"
+        if kind == "relocalize":
+            return f"read {data['reading']}, which the belief said was very unlikely: re-localizing"
+        if kind == "search_started":
+            return "searching for the line: " + ", ".join(data.get("legs", []))
+        if kind == "search_done":
+            return "line found again" if data.get("found") else f"search failed: {data.get('reason', '')}"
+        if kind == "frames_rejected":
+            return f"camera frames {data.get('reason', '')}: ignored"
         return None
 
 

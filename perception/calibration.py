@@ -132,7 +132,10 @@ def find_episodes(y: np.ndarray, times: Sequence[float]) -> list[Episode]:
 def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int) -> tuple[int, list[str]]:
     """Give each episode its office and colour from the map; returns (first office, notes).
 
-    Raises :class:`LapMismatch` naming the patches that do not fit.
+    The map is shifted cyclically over the episodes; the shift kept is the one whose colour
+    names fit the patches' hues best (where the names are common colour words) and then
+    groups equal colours tightest. Raises :class:`LapMismatch` naming the patches that do
+    not fit: one that looks unlike the other patches given its colour, or unlike its name.
     """
     n, m = len(offices), len(episodes)
     if m < n:
@@ -142,22 +145,28 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
     scores = []
     for offset in range(n):
         labels = [offices[(offset + j) % n] for j in range(m)]
-        scores.append(_scatter(colours, labels))
+        wrong_hues = sum(_hue_mismatch(colours[j], labels[j]) is not None for j in range(m))
+        scores.append((wrong_hues, round(_scatter(colours, labels), 9)))
     best = min(scores)
-    tied = [o for o, s in enumerate(scores) if s <= best + 1e-9]
+    tied = [o for o, sc in enumerate(scores) if sc == best]
     offset = start_before if start_before in tied else tied[0]
     labels = [offices[(offset + j) % n] for j in range(m)]
     problems = []
     names = list(dict.fromkeys(offices))
     for j, ep in enumerate(episodes):
         ep.label, ep.office = labels[j], (offset + j) % n
+        hue = _hue_mismatch(colours[j], labels[j])
+        if hue is not None:
+            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) looks {hue}, but the map has {labels[j]} at office "
+                            f"{ep.office}")
+            continue
         own = _loo_distance(colours, labels, j, labels[j])
         other = min((_centroid_distance(colours, labels, j, c) for c in names if c != labels[j]), default=math.inf)
         if own is not None and not own < CLEAR_RATIO * other:
             nearest = min((c for c in names if c != labels[j]), key=lambda c: _centroid_distance(colours, labels, j, c))
             problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the map "
                             f"has {labels[j]} at office {ep.office}")
-    for a in names:
+    for a in names if not problems else []:  # only when the patches fit: else it is their mismatch
         for b in names:
             if a < b:
                 ca, cb = _centroid(colours, labels, a), _centroid(colours, labels, b)
@@ -170,6 +179,42 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
     if offset != start_before:
         notes.append(f"the lap's first patch matched office {offset}, not map.start_before ({start_before})")
     return offset, notes
+
+
+#: Hues (degrees) of common colour names. A patch whose normalised colour is more than
+#: HUE_TOLERANCE from its name's hue is not that colour, whatever the light was.
+NAMED_HUES = {"red": 0.0, "orange": 25.0, "yellow": 55.0, "green": 125.0, "cyan": 185.0, "blue": 215.0,
+              "purple": 280.0, "violet": 280.0, "magenta": 310.0, "pink": 330.0}
+HUE_TOLERANCE = 60.0
+#: Below this chroma (normalised units) a colour has no reliable hue.
+MIN_HUE_CHROMA = 0.15
+
+
+def _hue(y: np.ndarray) -> float | None:
+    """Hue (degrees, HSV convention) of a normalised colour, None if nearly grey."""
+    r, g, b = (float(v) for v in y)
+    hi, lo = max(r, g, b), min(r, g, b)
+    c = hi - lo
+    if c < MIN_HUE_CHROMA:
+        return None
+    if hi == r:
+        h = ((g - b) / c) % 6.0
+    elif hi == g:
+        h = (b - r) / c + 2.0
+    else:
+        h = (r - g) / c + 4.0
+    return 60.0 * h
+
+
+def _hue_mismatch(y: np.ndarray, name: str) -> str | None:
+    """A description of the patch's hue if it clearly is not ``name``'s, else None."""
+    expected, hue = NAMED_HUES.get(name.lower()), _hue(y)
+    if expected is None or hue is None:
+        return None
+    if abs((hue - expected + 180.0) % 360.0 - 180.0) <= HUE_TOLERANCE:
+        return None
+    nearest = min(NAMED_HUES, key=lambda k: abs((hue - NAMED_HUES[k] + 180.0) % 360.0 - 180.0))
+    return f"{nearest} (hue {hue:.0f} degrees)"
 
 
 def fit_classes(episodes: list[Episode], y: np.ndarray, names: Sequence[str]) -> dict[str, ClassModel]:
@@ -252,7 +297,8 @@ def confusion_counts(episodes: list[Episode], decisions: Sequence[CalibratedClas
     return counts
 
 
-def smoothed(counts: dict[str, dict[str, int]], names: Sequence[str], alpha: float = ALPHA) -> dict[str, dict[str, float]]:
+def smoothed(counts: dict[str, dict[str, int]], names: Sequence[str],
+             alpha: float = ALPHA) -> dict[str, dict[str, float]]:
     """p(z | x) = (count + alpha) / (total + alpha * readings): a row per colour, never a zero.
 
     Rounded to 6 decimals with the largest entry taking the remainder, so each row sums to

@@ -15,7 +15,6 @@ Pure functions and a small stateful tracker over numpy arrays; no I/O.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from missions.schema import ColourReading, LineDetector
@@ -179,7 +178,7 @@ class Background:
         # into view. Only a change that stays put for STEP_FRAMES frames is the light.
         step = self._steady_change(read_floor(image, reading))
         if step is not None:
-            step = read_floor_like(image, reading, step) if step is not None else None  # same pixels as usual
+            step = read_floor_like(image, reading, step)  # the same pixels as every other floor reading
         if step is not None:
             if self.floor_readings and self.line_readings:  # the tape dims with the floor, channel by channel
                 self.line = self.line * step / np.maximum(self.floor, 1.0)
