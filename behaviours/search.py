@@ -121,7 +121,6 @@ class SearchLine(MissionBehaviour):
         state = self.state
         if self._repeats >= MAX_REPEATS:
             return self._fail(f"line lost at the same place {MAX_REPEATS + 1} times")
-        line = state.line
         odo = self.hal.odometry()
         assert odo is not None
         offset = self._line_offset()

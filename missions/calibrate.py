@@ -1,8 +1,8 @@
 """`mission calibrate`: learn a mission's colours from one lap and write its calibration file.
 
 The lap is driven with the mission's own line following and patch crossing (on the backend
-the CLI hands in: the robot, or the simulator with --sim), or read from a recording (a video
-file or a folder of images). Labels come from the map (:mod:`perception.calibration`);
+the CLI hands in: the robot, or the simulator with --sim), or read from a recording: a
+run-mission log with camera frames, a video file or a folder of images. Labels come from the map (:mod:`perception.calibration`);
 the file (:mod:`missions.calibration_file`) records the date, the source and the accuracy.
 """
 
@@ -81,16 +81,37 @@ def drive_lap(mission: LoadedMission, backend: Backend) -> tuple[list[LapFrame],
 
 
 def read_recording(mission: LoadedMission, path: Path) -> list[LapFrame]:
-    """Frames of a recorded lap (a video file, or a folder of images at the camera's rate)."""
+    """Frames of a recorded lap: a run log (.mcap) with its camera frames, a video file, or a
+    folder of images at the camera's rate."""
     spec = mission.spec
     reader = LapReader(spec.perception.line, spec.perception.colour)
     pd = spec.patch_detection
     tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
-    for stamp, image in _images(path, spec.robot.camera.fps):
+    images = _logged_frames(path) if path.suffix.lower() == ".mcap" else _images(path, spec.robot.camera.fps)
+    for stamp, image in images:
         tracker.observe(reader.read(image, stamp, on_patch=tracker.on_patch))
     if not reader.frames:
         raise CalibrationError(f"{path}: no frame showed the floor and the tape; expected a recording of one lap")
     return reader.frames
+
+
+def _logged_frames(path: Path) -> Iterator[tuple[float, np.ndarray]]:
+    """(time, RGB image) of each camera frame in a run-mission log (`log.frames_hz` of them a second)."""
+    import base64
+
+    from missions.telemetry import channels
+    from missions.telemetry.reader import read_log
+
+    frames = read_log(path).messages(channels.CAMERA)
+    if len(frames) < 2:
+        raise CalibrationError(f"{path}: the run log holds {len(frames)} camera frames; log a lap with "
+                               "`log: {frames_hz: 20}` in the mission (frames at the tick rate)")
+    for frame in frames:
+        data = np.frombuffer(base64.b64decode(frame["data"]), np.uint8)
+        image = cv2.imdecode(data, cv2.IMREAD_COLOR)
+        if image is None:
+            raise CalibrationError(f"{path}: camera frame {frame.get('seq')} is not a readable image")
+        yield float(frame["t"]), cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:

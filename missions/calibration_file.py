@@ -36,12 +36,12 @@ class ClassEntry(Strict):
 
 
 class Source(Strict):
-    kind: Literal["sim", "robot", "video"] = Field(description="Where the lap came from.")
+    kind: Literal["sim", "robot", "recording"] = Field(description="Where the lap came from.")
     mission: str = Field(description="The mission file calibrated for.")
     seed: int | None = Field(None, description="Simulator seed (sim).")
     lighting: str | None = Field(None, description="The simulated light on the lap (sim).")
     backend: str | None = Field(None, description="The robot backend (robot).")
-    path: str | None = Field(None, description="The recording read (video).")
+    path: str | None = Field(None, description="The recording read: a run log, a video or an image folder.")
 
 
 class CalibrationFile(Strict):
@@ -234,7 +234,7 @@ def write_calibration(path: Path, data: dict[str, Any], *, mission_file: str, re
     src = data["source"]
     origin = {"sim": f"a simulated lap (seed {src.get('seed')}, light: {src.get('lighting')})",
               "robot": f"a lap on the robot ({src.get('backend')})",
-              "video": f"the recording {src.get('path')}"}[src["kind"]]
+              "recording": f"the recording {src.get('path')}"}[src["kind"]]
     acc = data["accuracy"]
     header = [
         f"# Colour calibration for {mission_file}, written by `mission calibrate` on {data['created']}",

@@ -310,7 +310,8 @@ def _parser_tools() -> argparse.ArgumentParser:
     calibrate.add_argument("--sim", action="store_true", help="drive the lap in the simulator, whatever robot.backend says")
     calibrate.add_argument("--seed", type=_seed, default=1, help="simulator random seed (default 1)")
     calibrate.add_argument("--from", dest="recording", metavar="RUN_OR_VIDEO",
-                           help="read a recorded lap (a video file or a folder of images) instead of driving one")
+                           help="read a recorded lap (a run log .mcap with camera frames, a video file or a folder "
+                           "of images) instead of driving one")
     calibrate.add_argument("--out", metavar="FILE",
                            help="where to write it (default: the file colours.file names, else calibration/NAME.yaml)")
     return p
@@ -347,7 +348,7 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
     mission = load_mission(file, calibration_required=False)
     if recording is not None:
         frames = cal.read_recording(mission, Path(recording))
-        source = {"kind": "video", "mission": file, "path": recording}
+        source = {"kind": "recording", "mission": file, "path": recording}
     else:
         backend = make_backend(mission, force_sim=sim, seed=seed, realtime=False)
         previous = signal.signal(signal.SIGTERM, _raise_interrupted)

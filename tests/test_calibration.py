@@ -123,6 +123,7 @@ def test_the_run_summary_says_when_readings_stop_fitting_the_calibration(lap) ->
     mission_file, _ = lap
     data = yaml.safe_load(mission_file.read_text())
     data["sim"]["palette"]["orange"] = [150, 110, 170]  # the orange patches were replaced by purple ones
+    data["stop_when"]["time_s"] = 30.0
     changed = mission_file.parent / "repainted.yaml"
     changed.write_text(yaml.safe_dump(data, sort_keys=False))
     summary = simulate(load_mission(changed), seed=2)
@@ -135,13 +136,14 @@ def test_the_run_summary_says_when_readings_stop_fitting_the_calibration(lap) ->
 def record_lap_video(mission: LoadedMission, path: Path, seed: int = 5) -> None:
     """Drive a simulated lap and keep every new frame in a video file, as a robot recording would."""
     world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 20.0, (640, 480))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 20.0, (320, 240))  # a smaller recording
     seen = [-1]
 
     def keep(state, _t):
         if state.frame is not None and state.frame.seq != seen[0]:
             seen[0] = state.frame.seq
-            writer.write(cv2.cvtColor(state.frame.image, cv2.COLOR_RGB2BGR))
+            small = cv2.resize(state.frame.image, (320, 240), interpolation=cv2.INTER_AREA)
+            writer.write(cv2.cvtColor(small, cv2.COLOR_RGB2BGR))
 
     import dataclasses
 
@@ -170,7 +172,7 @@ def test_a_recorded_video_of_a_lap_calibrates_like_the_lap_itself(lap, video, tm
     assert code == 0, err
     from_video, from_lap = yaml.safe_load(out.read_text()), yaml.safe_load(
         (mission_file.parent / "calibration" / "small.yaml").read_text())
-    assert from_video["source"] == {"kind": "video", "mission": str(mission_file), "path": str(video)}
+    assert from_video["source"] == {"kind": "recording", "mission": str(mission_file), "path": str(video)}
     assert from_video["accuracy"]["labels_match_truth"] is None  # a video has no ground truth
     for colour in MAP:  # JPEG compression and another drive, same colours
         assert np.allclose(from_video["classes"][colour]["mean"], from_lap["classes"][colour]["mean"], atol=0.06)
@@ -183,6 +185,33 @@ def test_a_lap_that_does_not_match_the_map_is_refused_naming_the_patch(lap, vide
     assert code == 1 and printed == ""
     assert "the lap does not match the map" in err and "office 1" in err and "Traceback" not in err
     assert not (tmp_path / "calibration" / "swapped.yaml").exists()
+
+
+def test_a_run_log_with_camera_frames_is_a_recording_too(lap, tmp_path: Path) -> None:
+    """A lap recorded by run-mission (frames logged at the tick rate) calibrates the mission."""
+    import json
+    import subprocess
+    import sys
+
+    data = yaml.safe_load((ROOT / "missions" / "lab.yaml").read_text())  # hand-measured colours, neutral light
+    data = deep_merge(data, {k: v for k, v in copy.deepcopy(SMALL).items() if k != "sim"})
+    data["sim"]["world"] = SMALL["sim"]["world"]
+    data["sim"]["lighting"] = {"preset": "neutral"}
+    data["localization"]["deliver_confidence"] = 1.0  # never delivers: no turns in the recording
+    data["stop_when"] = {"all_delivered": False, "laps": 1.3, "time_s": 60}
+    data["log"] = {"frames_hz": 20, "frame_width": 320}
+    recorded = tmp_path / "record.yaml"
+    recorded.write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = subprocess.run([sys.executable, "-m", "missions.cli", str(recorded), "--sim", "--seed", "2", "--json",
+                           "--quiet", "--log", str(tmp_path / "runs")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    log = json.loads(proc.stdout)["log"]
+    out = tmp_path / "from_log.yaml"
+    code, printed, err = calibrate_cli(str(lap[0]), "--from", log, "--out", str(out))
+    assert code == 0, err
+    data = yaml.safe_load(out.read_text())
+    assert [p["office"] for p in data["lap"]["patches"]][:5] == [0, 1, 2, 3, 0]
+    assert data["source"]["path"] == log
 
 
 def test_bad_usage_and_missing_recordings_are_clean_errors(lap, tmp_path: Path) -> None:

@@ -118,8 +118,11 @@ def test_run_mission_on_a_broken_file_exits_2_without_traceback(tmp_path: Path) 
     assert proc.stderr.count("\n") == 1 and str(bad) in proc.stderr
 
 
-def test_unknown_backend_without_sim_is_refused_not_simulated(tmp_path: Path) -> None:
-    proc = subprocess.run([sys.executable, "-m", "missions.cli", "missions/lab.yaml", "--max-time", "1"],
+def test_without_sim_the_real_robot_is_used_never_the_simulator(tmp_path: Path) -> None:
+    """lab.yaml names the turtlebot: with no robot attached it fails clearly, it does not simulate."""
+    proc = subprocess.run([sys.executable, "-m", "missions.cli", "missions/lab.yaml", "--max-time", "1",
+                           "--port", str(tmp_path / "no-such-port"), "--no-log"],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert proc.returncode == 1
     assert "robot.backend" in proc.stderr and "--sim" in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1
