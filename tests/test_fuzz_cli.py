@@ -109,7 +109,8 @@ def run_argv(draw: st.DrawFn) -> tuple[str, list[str]]:
     return mission or "", [token for part in parts for token in part]
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(run_argv())
 def test_run_mission_arguments_exit_cleanly(scratch: dict[str, Path], case: tuple[str, list[str]]) -> None:
     mission, argv = case
@@ -125,7 +126,8 @@ def tools_argv(draw: st.DrawFn) -> list[str]:
     return [command, *(f"<{f}>" for f in files), *extra]
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(tools_argv())
 def test_mission_tool_arguments_exit_cleanly(scratch: dict[str, Path], argv: list[str]) -> None:
     argv = [str(scratch[token[1:-1]]) if token.startswith("<") and token.endswith(">") else token for token in argv]

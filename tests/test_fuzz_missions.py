@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = {name: (ROOT / "missions" / name).read_text() for name in ("lab.yaml", "seed.yaml", "lab_floor.yaml")}
 FILE = "fuzz.yaml"
 LOCATED = re.compile(rf"^{re.escape(FILE)}:\d+:\d+: \S")
-FUZZ = settings(max_examples=60, deadline=None, derandomize=True,
+FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 SECONDS_PER_EXAMPLE = 5.0
 
@@ -174,7 +174,8 @@ def test_edited_mission_text_loads_or_fails_cleanly(case: tuple[str, str]) -> No
     assert_clean(load_or_reject(text, name))
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(st.one_of(values.map(lambda v: yaml.safe_dump(v, allow_unicode=True)), st.text(max_size=200)))
 def test_arbitrary_yaml_fails_cleanly(text: str) -> None:
     answer = load_or_reject(text)

@@ -23,7 +23,8 @@ from hal.dynamixel.link import DynamixelLink
 from hal.dynamixel.protocol import MAX_LENGTH, Packet, PacketReader
 from missions.errors import CommunicationError
 
-FUZZ = settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow])
 MODEL, FIRMWARE = 1020, 46  # an XM430-W350's ping answer
 
 
@@ -161,7 +162,7 @@ replies = st.one_of(
 )
 
 
-@settings(max_examples=30, deadline=None, derandomize=True,
+@settings(max_examples=30, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.lists(replies, min_size=1, max_size=3))
 def test_the_link_answers_or_raises_a_communication_error_in_time_then_recovers(bus, script: list[bytes]) -> None:
