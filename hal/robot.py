@@ -24,9 +24,15 @@ from typing import Iterator
 
 from hal.base import Backend, Frame, Odometry
 from hal.capture import Capture
+from hal.dynamixel.link import DynamixelLink
 from hal.watchdog import CommandWatchdog
 from missions.errors import BackendError, CommunicationError
-from missions.schema import Reconnect
+from missions.schema import Reconnect, RobotSpec
+
+
+def robot_link(spec: RobotSpec, port: str) -> DynamixelLink:
+    """The Protocol 2.0 link a mission's robot settings describe."""
+    return DynamixelLink(port, baudrate=spec.baudrate, timeout_s=spec.serial_timeout_s, retries=spec.retries)
 
 
 class RealRobot(Backend):
@@ -38,6 +44,7 @@ class RealRobot(Backend):
     def __init__(self, camera: Capture, *, port: str, command_timeout_s: float, reconnect: Reconnect,
                  release_torque: bool = True, service_period_s: float = 0.05) -> None:
         self._t0 = time.monotonic()
+        self.link: DynamixelLink | None = None
         self.release_torque = release_torque
         self.camera = camera
         self.camera.clock = self.now  # frames are stamped on this backend's clock

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from hal.capture import Capture
 from hal.diffdrive import WheelOdometry, WheelSample, XM430_VELOCITY_LIMIT, limit_wheels
-from hal.dynamixel.link import DynamixelLink
 from hal.opencr import (
     FIRMWARE_VELOCITY_CONSTANT,
     WAFFLE_MODELS,
@@ -21,7 +20,7 @@ from hal.opencr import (
     OpenCRInfo,
     command_units,
 )
-from hal.robot import RealRobot
+from hal.robot import RealRobot, robot_link
 from missions.errors import DeviceError
 from missions.schema import RobotSpec
 
@@ -38,8 +37,7 @@ class TurtleBotBackend(RealRobot):
                          reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
                          service_period_s=POLL_PERIOD_S)
         self.spec = spec
-        self.link = DynamixelLink(self.port, baudrate=spec.baudrate, timeout_s=spec.serial_timeout_s,
-                                  retries=spec.retries)
+        self.link = robot_link(spec, self.port)
         self.opencr = OpenCR(self.link)
         #: Fastest a wheel may be asked to turn: the XM430-W210's Velocity Limit, as the firmware converts.
         self.max_wheel_mps = XM430_VELOCITY_LIMIT / FIRMWARE_VELOCITY_CONSTANT

@@ -20,8 +20,7 @@ from hal.diffdrive import (
     wheel_speeds,
 )
 from hal.dynamixel.errors import HardwareAlert
-from hal.dynamixel.link import DynamixelLink
-from hal.robot import RealRobot
+from hal.robot import RealRobot, robot_link
 from hal.xm430_bus import BUS_WATCHDOG_TRIPPED, XM430Pair, bus_watchdog_units, describe_hardware_error
 from missions.errors import DeviceError
 from missions.schema import RobotSpec
@@ -39,8 +38,7 @@ class XM430Backend(RealRobot):
                          reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
                          service_period_s=POLL_PERIOD_S)
         self.spec = spec
-        self.link = DynamixelLink(self.port, baudrate=spec.baudrate, timeout_s=spec.serial_timeout_s,
-                                  retries=spec.retries)
+        self.link = robot_link(spec, self.port)
         self.wheels = XM430Pair(self.link, *spec.wheel_ids)
         #: Largest |Goal Velocity| we send: the motors' Velocity Limit, never above the XM430-W210 default.
         self.velocity_limit = XM430_VELOCITY_LIMIT
