@@ -1,8 +1,8 @@
 """The benchmark suite: the report's method (missions/seed.yaml) against ours (missions/lab.yaml),
 side by side in one run, on the generated lab world and on the floor-image world.
 
-    python benchmarks/run.py              # the full suite (about 30-40 min on 2 free cores)
-    python benchmarks/run.py --quick      # every section with small counts (a few minutes)
+    python benchmarks/run.py              # the full suite (62 min measured on 2 shared cores)
+    python benchmarks/run.py --quick      # every section with small counts (about 10 min)
     python benchmarks/run.py --soak 40    # a longer fault soak
     python benchmarks/run.py --readme     # also put the tables into README.md
 
@@ -125,7 +125,7 @@ def update_readme(table: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="small counts for every section (a few minutes)")
+    p.add_argument("--quick", action="store_true", help="small counts for every section (about 10 min)")
     p.add_argument("--seeds", type=int, help="mission runs per method and world (default 100; --quick 12)")
     p.add_argument("--soak", type=int, help="fault runs per fault for lab.yaml (default 8; --quick 2)")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")

@@ -174,29 +174,30 @@ def markdown(results: dict[str, Any]) -> str:
         sp = results.get("speeds", {})
         if sp:
             lines.append("| highest cruise speed never losing the line (m/s) | " + " | ".join(
-                str(sp[n]["highest_clean_speed"]) if n in sp else "" for n in ORDER if n in m) + " |")
+                _speed(sp[n]) if n in sp else "" for n in ORDER if n in m) + " |")
         lines.append("")
     c = results.get("cost", {})
     if c.get("per_tick"):
         lines += ["| cost at 640x480 | tick (perception + tree) median / p99 ms | render median ms "
                   "| speed x real time | peak memory MB |", "|---|---|---|---|---|"]
         for r in c["per_tick"]:
-            lines.append(f"| {r['variant']} | {r['tick_ms_median']} / {r['tick_ms_p99']} | {r['render_ms_median']} "
-                         f"| {r['speed_x_realtime']} | {r['peak_rss_mb']} |")
+            lines.append(f"| {r['variant']} | {_ms(r['tick_ms_median'])} / {_ms(r['tick_ms_p99'])} "
+                         f"| {_ms(r['render_ms_median'])} | {r['speed_x_realtime']:.0f} | {r['peak_rss_mb']:.0f} |")
         lines.append("")
     if c.get("offices"):
         lines += ["| offices on the map | " + " | ".join(str(r["offices"]) for r in c["offices"]) + " |",
                   "|---" * (1 + len(c["offices"])) + "|",
-                  "| tick median / p99 ms | " + " | ".join(f"{r['tick_ms_median']} / {r['tick_ms_p99']}"
+                  "| tick median / p99 ms | " + " | ".join(f"{_ms(r['tick_ms_median'])} / {_ms(r['tick_ms_p99'])}"
                                                         for r in c["offices"]) + " |",
-                  "| tick with a Bayes update, median ms | " + " | ".join(str(r["patch_tick_ms_median"])
+                  "| tick with a Bayes update, median ms | " + " | ".join(_ms(r["patch_tick_ms_median"])
                                                                         for r in c["offices"]) + " |", ""]
     if c.get("resolution"):
         lines += ["| camera | " + " | ".join(f"{r['width']}x{r['height']}" for r in c["resolution"]) + " |",
                   "|---" * (1 + len(c["resolution"])) + "|",
-                  "| tick median ms | " + " | ".join(str(r["tick_ms_median"]) for r in c["resolution"]) + " |",
-                  "| render median ms | " + " | ".join(str(r["render_ms_median"]) for r in c["resolution"]) + " |",
-                  "| speed x real time | " + " | ".join(str(r["speed_x_realtime"]) for r in c["resolution"]) + " |", ""]
+                  "| tick median ms | " + " | ".join(_ms(r["tick_ms_median"]) for r in c["resolution"]) + " |",
+                  "| render median ms | " + " | ".join(_ms(r["render_ms_median"]) for r in c["resolution"]) + " |",
+                  "| speed x real time | " + " | ".join(f"{r['speed_x_realtime']:.0f}" for r in c["resolution"]) + " |",
+                  ""]
     f = results.get("faults", {})
     if f:
         faults_seen = sorted({k for v in f.values() for k in v})
@@ -209,6 +210,16 @@ def markdown(results: dict[str, Any]) -> str:
                 if fault in f[lb] else "" for lb in labels) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _speed(cell: dict[str, Any]) -> str:
+    if cell["highest_clean_speed"] is not None:
+        return f"{cell['highest_clean_speed']:.2f}"
+    return f"none (lost at {min(cell['by_speed'])})"
+
+
+def _ms(x: float | None) -> str:
+    return "" if x is None else f"{x:.2f}"
 
 
 def _pc(x: float | None) -> str:
