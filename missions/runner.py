@@ -19,8 +19,12 @@ from missions.compiler import CompiledMission
 LOCALIZED = 0.9  # belief on the true office that counts as "localized"
 
 
-class Interrupted(Exception):
-    """Raised from a signal handler (SIGINT/SIGTERM) to end a run cleanly."""
+class Interrupted(BaseException):
+    """Raised from a signal handler (SIGTERM) to end a run cleanly.
+
+    A BaseException, like KeyboardInterrupt, so no ``except Exception`` on the way
+    (a best-effort log write, a device retry) can swallow it and keep the robot driving.
+    """
 
 
 @dataclass

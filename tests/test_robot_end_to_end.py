@@ -60,9 +60,10 @@ def opencr():
         yield emu
 
 
-def run_mission_process(opencr: OpenCREmulator, camera: Path, cwd: Path, *extra: str) -> subprocess.Popen:
+def run_mission_process(opencr: OpenCREmulator, camera: Path, cwd: Path, *extra: str,
+                        mission: Path = LAB) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "missions.cli", str(LAB), "--port", opencr.path, "--camera", str(camera), *extra],
+        [sys.executable, "-m", "missions.cli", str(mission), "--port", opencr.path, "--camera", str(camera), *extra],
         cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
@@ -106,7 +107,11 @@ def test_run_mission_drives_the_emulated_opencr(opencr, videos, tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_stops_the_robot_before_run_mission_exits(opencr, videos, tmp_path, sig):
-    proc = run_mission_process(opencr, videos["long"], tmp_path, "--max-time", "30")
+    data = yaml.safe_load(LAB.read_text())
+    data["robot"]["camera"]["loop"] = True  # the replay must outlast a slow start on a busy machine
+    looping = tmp_path / "lab_looping_camera.yaml"
+    looping.write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = run_mission_process(opencr, videos["long"], tmp_path, "--max-time", "30", mission=looping)
     try:
         assert wait_for(lambda: any(c.linear_raw > 0 for c in opencr.commands), timeout=15), proc.stderr
         proc.send_signal(sig)
