@@ -184,6 +184,8 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     if args.mission is None:
         parser.error("a mission file is required (or --replay RUN)")
     previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+    # Ctrl-C must stop the robot even when the launcher ignored SIGINT (a shell's background job).
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     run_log = None
     backend: Backend | None = None
     try:
@@ -217,6 +219,7 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
     _report(result, args.json)
     if run_log is not None and not args.quiet:
         print(f"run log: {run_log.path} (figures: mission report {run_log.path})", file=sys.stderr)
