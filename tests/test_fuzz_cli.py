@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import signal
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
@@ -20,6 +19,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from time_limit import time_limit
 from missions.cli import mission_main, run_mission_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,24 +49,10 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {"tiny": tiny, "broken": broken, "binary": binary, "dir": base, "missing": base / "nope.yaml"}
 
 
-@contextlib.contextmanager
-def time_limit(seconds: float) -> Iterator[None]:
-    def expired(signum: int, frame: Any) -> None:
-        raise TimeoutError(f"the command took more than {seconds:g} s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def call(main: Callable[[Sequence[str]], int], argv: list[str], cwd: Path) -> tuple[int, str]:
     """Exit code and stderr of ``main(argv)``; argparse's SystemExit counts as an exit code."""
     err = io.StringIO()
-    with time_limit(SECONDS_PER_CALL), contextlib.chdir(cwd), contextlib.redirect_stderr(err), \
+    with time_limit(SECONDS_PER_CALL, "the command"), contextlib.chdir(cwd), contextlib.redirect_stderr(err), \
             contextlib.redirect_stdout(io.StringIO()):
         try:
             code = main(argv)

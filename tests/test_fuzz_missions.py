@@ -12,8 +12,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import signal
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -22,6 +20,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from time_limit import time_limit
 from missions.compiler import compile_mission
 from missions.errors import MissionError
 from missions.loader import LoadedMission, load_mission_text
@@ -35,24 +34,9 @@ FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
 SECONDS_PER_EXAMPLE = 5.0
 
 
-@contextmanager
-def time_limit(seconds: float) -> Iterator[None]:
-    """Fail instead of hanging: SIGALRM interrupts a load that takes longer than ``seconds``."""
-    def expired(signum: int, frame: Any) -> None:
-        raise TimeoutError(f"loading took more than {seconds:g} s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def load_or_reject(text: str, base: str = "lab.yaml") -> LoadedMission | MissionError:
     """The loader's answer; any other exception, or a slow answer, fails the test."""
-    with time_limit(SECONDS_PER_EXAMPLE):
+    with time_limit(SECONDS_PER_EXAMPLE, "loading"):
         try:
             mission = load_mission_text(text, FILE, base_path=ROOT / "missions" / base)
         except MissionError as error:
