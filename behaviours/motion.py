@@ -11,6 +11,8 @@ import math
 import py_trees
 
 from behaviours.base import MissionBehaviour
+from behaviours.state import LineSighting
+from hal.base import Odometry
 from missions.schema import Crossing, LineFollowing
 
 Status = py_trees.common.Status
@@ -189,8 +191,11 @@ class CrossPatch(MissionBehaviour):
     """Drive straight over a patch (the line is hidden under it).
 
     'timed': for ``duration_s``. 'until_clear': until the patch has ended and the line is
-    seen again, holding the odometry heading if asked; fails the mission if that takes
-    more than ``max_distance_m``.
+    seen again, holding the odometry heading if asked; fails the mission if the patch has
+    not ended after ``max_distance_m``. When the patch has ended but no line shows within
+    ``beyond_patch_m`` (the patch lies on a curve and the straight crossing left the tape
+    beside it), the crossing hands over to the line search at once: the tape ran under the
+    patch, so it is near, and a sweep in place finds it.
     """
 
     moves = True
@@ -200,9 +205,11 @@ class CrossPatch(MissionBehaviour):
         self.cfg = cfg
         self._start = 0.0
         self._heading: float | None = None
+        self._patch_end: tuple[float, Odometry | None] | None = None  # when and where the patch ended
 
     def initialise(self) -> None:
         self._start = self.hal.now()
+        self._patch_end = None
         odo = self.hal.odometry()
         self._heading = odo.theta if (odo is not None and self.cfg.hold_heading) else None
         self._drive()
@@ -225,9 +232,31 @@ class CrossPatch(MissionBehaviour):
             line_seen = state.line is not None and state.line.found
             if not state.tracker.on_patch and line_seen:
                 return Status.SUCCESS
-            if elapsed * self.cfg.speed > self.cfg.max_distance_m:
+            if not state.tracker.on_patch and self._beyond_patch():
+                return Status.SUCCESS  # lost-line handling takes over from the patch's end
+            if state.tracker.on_patch and elapsed * self.cfg.speed > self.cfg.max_distance_m:
                 self.hal.stop()
                 state.failure = f"patch did not end within {self.cfg.max_distance_m:g} m"
                 return Status.FAILURE
         self._drive()
         return Status.RUNNING
+
+    def _beyond_patch(self) -> bool:
+        """Off the patch without the line: True once ``beyond_patch_m`` past its end, asking for a search."""
+        now, odo = self.hal.now(), self.hal.odometry()
+        if self._patch_end is None:
+            self._patch_end = (now, odo)
+        end_time, end_odo = self._patch_end
+        if odo is not None and end_odo is not None:
+            gone = math.dist((odo.x, odo.y), (end_odo.x, end_odo.y))
+        else:
+            gone = (now - end_time) * self.cfg.speed
+        if gone < self.cfg.beyond_patch_m:
+            return False
+        state = self.state
+        seen = state.line_seen  # the side the line was last seen on is the first side to sweep
+        position, width = (seen.position_px, seen.image_width) if seen is not None else (0.0, 0)
+        state.line_seen = LineSighting(now, odo, position, width)  # the tape left the patch near here
+        state.line_lost_crossing = True
+        state.event(now, "crossing_lost_line", beyond_m=round(gone, 3))
+        return True

@@ -70,6 +70,7 @@ class Perceive(MissionBehaviour):
         state.line = detect_line(image, self.line_cfg)
         if state.line.found and state.line.position_px is not None:
             state.line_seen = LineSighting(frame.stamp, self.hal.odometry(), state.line.position_px, image.shape[1])
+            state.line_lost_crossing = False
         rgb = read_colour(image, self.colour_cfg)
         detail = self.classifier.classify_detail(rgb)
         state.reading_rgb = rgb

@@ -38,7 +38,8 @@ MAX_REPEATS = 2
 
 
 class LineLost(Condition):
-    """Holds when no frame has shown the line for ``after_s`` (and the robot is not on a patch)."""
+    """Holds when no frame has shown the line for ``after_s`` (and the robot is not on a patch),
+    or at once when a patch crossing has come off the patch without the line."""
 
     def __init__(self, name: str, after_s: float) -> None:
         super().__init__(name)
@@ -53,6 +54,8 @@ class LineLost(Condition):
         state = self.state
         if state.tracker.on_patch or state.pending is not None:
             return False  # the tape is hidden under a patch; the delivery turn looks away on purpose
+        if state.line_lost_crossing:
+            return True  # the crossing came off the patch beside the tape: no point driving on
         seen = state.line_seen.time if state.line_seen is not None else self._start
         return self.hal.now() - seen >= self.after_s
 
@@ -82,6 +85,7 @@ class SearchLine(MissionBehaviour):
 
     def initialise(self) -> None:
         state = self.state
+        state.line_lost_crossing = False
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")

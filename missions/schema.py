@@ -285,6 +285,11 @@ class Crossing(Strict):
     duration_s: Positive = Field(9.0, description="'timed': how long to drive.")
     max_distance_m: Positive = Field(1.5, description="'until_clear': fail if the patch has not ended after this far.")
     hold_heading: bool = Field(False, description="Hold the heading from odometry while crossing.")
+    beyond_patch_m: NonNegative = Field(
+        0.15, description="'until_clear': once the patch has ended, drive on this far looking for the line; then "
+        "hand over to line following's lost-line handling (the search starts from the patch's end, where the "
+        "tape left the patch). On a curve a straight crossing comes off the tape beside it."
+    )
 
 
 class Delivery(Strict):

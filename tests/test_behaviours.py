@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import py_trees
 import pytest
 
 from behaviours.conditions import OnPatch
 from behaviours.motion import CrossPatch, DriveFor, FollowLine, wrap_angle
+from behaviours.search import LineLost, SearchLine
 from behaviours.state import DeliveryRecord
 from missions.compiler import compile_mission, delivery_branch
 
 Status = py_trees.common.Status
 LAB = "missions/lab.yaml"
+FLOOR = "missions/lab_floor.yaml"
 SEED = "missions/seed.yaml"
 # A small loop with two offices far apart: mostly tape and curves.
 SMALL = {"map": {"offices": ["blue", "orange"]}, "targets": [1],
@@ -54,6 +57,45 @@ def test_seed_p_controller_follows_a_curve_at_its_speed(sim_rig) -> None:
             until=lambda r: worst.append(r.world.distance_to_line(r.hal.true_pose.x, r.hal.true_pose.y)) or False)
     assert rig.hal.ground_truth().distance_travelled_m > 3.0
     assert max(worst[:]) < 0.05
+
+
+def start_on_the_tape(world, s: float) -> dict:
+    """A ``sim.world.start`` on the tape ``s`` metres along the loop, heading along it."""
+    i = int(np.searchsorted(world.path_s, s))
+    a, b = world.path[i], world.path[(i + 2) % len(world.path)]
+    return {"x_m": float(a[0]), "y_m": float(a[1]), "heading_deg": math.degrees(math.atan2(b[1] - a[1], b[0] - a[0]))}
+
+
+@pytest.mark.parametrize("before_m, creep_s", [(0.4, 1.5), (0.5, 2.0)])
+def test_a_patch_on_a_curve_is_crossed_and_the_tape_found_beside_it(sim_rig, before_m: float, creep_s: float) -> None:
+    """Office 6 of the floor-image loop lies on a curve (radius ~1.1 m): a straight crossing ends
+    beside the tape. The robot arrives straight, as the double-check creep leaves it; the
+    crossing must hand over to the search, which finds the tape, and following goes on."""
+    world = sim_rig(FLOOR, seed=1).world
+    office6 = world.patches[6]
+    rig = sim_rig(FLOOR, seed=1, overrides={"map": {"start_before": 6}, "sim": {"world": {
+        "start": start_on_the_tape(world, office6.centre_s - before_m)}}})
+    spec = rig.mission.spec
+    lost = spec.line_following.lost_line
+    drive = py_trees.composites.Selector("Drive", memory=False, children=[
+        py_trees.composites.Sequence("Cross", memory=True, children=[OnPatch("On patch?"),
+                                                                       CrossPatch("Cross", spec.crossing)]),
+        py_trees.composites.Sequence("Search", memory=True, children=[LineLost("Lost?", lost.timeout_s),
+                                                                        SearchLine("Search", lost.search)]),
+        FollowLine("Follow line", spec.line_following),
+    ])
+    creep = py_trees.decorators.OneShot("Once", DriveFor("Arrive straight", 0.1, creep_s),
+                                        py_trees.common.OneShotPolicy.ON_COMPLETION)
+    tree = py_trees.composites.Sequence("Arrive, then drive", memory=False, children=[creep, drive])
+    rig.run(tree, seconds=14.0, stop_on_completion=False, until=lambda r: r.state.failure is not None)
+
+    kinds = [kind for _, kind, _ in rig.state.events]
+    assert rig.state.failure is None
+    assert "crossing_lost_line" in kinds  # the crossing did come off beside the tape ...
+    assert [data["found"] for _, kind, data in rig.state.events if kind == "search_done"] == [True]
+    p = rig.hal.true_pose
+    assert rig.world.distance_to_line(p.x, p.y) < 0.03  # ... and the robot is back on it, following
+    assert rig.hal.ground_truth().distance_travelled_m > 1.5
 
 
 def test_a_patch_triggers_exactly_one_double_checked_update(sim_rig) -> None:
