@@ -78,8 +78,9 @@ class Perceive(MissionBehaviour):
         state.colour_distance = detail.distance
         if detail.colour == NOTHING and state.line.found and not state.tracker.on_patch:
             self.classifier.adapt(image, self.colour_cfg, self.line_cfg, state.line)  # follow the light
-        if state.pending is not None or state.searching:
-            # mid-delivery the camera swings off the patch and back; a line search may back onto one
+        if state.pending is not None or state.searching or state.lifted:
+            # mid-delivery the camera swings off the patch and back; a line search may back onto one;
+            # a lifted camera sees whatever it is carried past
             return py_trees.common.Status.SUCCESS
         if state.colour_fit is not None:
             state.colour_fit.observe(detail, frame.stamp)  # do readings still fit the calibration?

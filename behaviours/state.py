@@ -104,6 +104,8 @@ class MissionState:
     colour_distance: float | None = None
     colour_fit: CalibrationFit | None = None  # calibrated colours: do readings still fit the calibration?
     line_seen: LineSighting | None = None  # refreshed by Perceive whenever a frame shows the line
+    lifted: bool = False  # the IMU says the robot is off the floor (safety.lift)
+    updates_since_lift: int | None = None  # Bayes updates since it was last put down (None: never lifted)
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
     # localization and delivery

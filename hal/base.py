@@ -39,6 +39,20 @@ class Odometry:
 
 
 @dataclass(frozen=True)
+class Imu:
+    """Body tilt and specific force from the IMU: how a lift (kidnap) shows on a robot.
+
+    ``tilt`` is the angle between the body's up axis and the vertical (radians, from the
+    orientation estimate); ``accel`` the accelerometer's x, y, z in m/s^2 (body frame, z up:
+    about (0, 0, 9.81) standing still on a level floor).
+    """
+
+    tilt: float
+    accel: tuple[float, float, float]
+    stamp: float
+
+
+@dataclass(frozen=True)
 class Pose:
     x: float
     y: float
@@ -108,6 +122,10 @@ class Backend(abc.ABC):
         self.command(0.0, 0.0)
 
     def odometry(self) -> Odometry | None:
+        return None
+
+    def imu(self) -> Imu | None:
+        """The newest IMU sample, or None for a backend without one (then no lift detection)."""
         return None
 
     def ground_truth(self) -> GroundTruth | None:

@@ -23,13 +23,14 @@ ADDR_FIRMWARE_VERSION = 6
 ADDR_DEVICE_STATUS = 18  # int8: 0 running, -1 wheel motors not connected
 ADDR_HEARTBEAT = 19  # uint8, must keep changing: 500 ms unchanged and the firmware zeroes the command
 ADDR_BATTERY_VOLTAGE = 42  # uint32, volts x 100
+ADDR_IMU_ACCELERATION = 72  # 3 x float32: x, y, z (m/s^2, body frame)
 ADDR_IMU_ORIENTATION = 96  # 4 x float32: w, x, y, z
 ADDR_PRESENT_POSITION = 136  # 2 x int32: left, right (ticks)
 ADDR_TORQUE = 149  # bool: writing sync-writes Torque Enable to both wheels
 ADDR_CMD_VELOCITY = 150  # 6 x int32: linear x, y, z, angular x, y, z (m/s and rad/s x 100)
 
-#: One read covering orientation (96..111) through present position (136..143).
-MOTION_BLOCK = (ADDR_IMU_ORIENTATION, ADDR_PRESENT_POSITION + 8 - ADDR_IMU_ORIENTATION)
+#: One read covering acceleration (72..83) through present position (136..143): 72 bytes.
+MOTION_BLOCK = (ADDR_IMU_ACCELERATION, ADDR_PRESENT_POSITION + 8 - ADDR_IMU_ACCELERATION)
 
 MODELS = {1: "Burger", 2: "Waffle", 3: "Waffle with OpenManipulator"}
 WAFFLE_MODELS = (2, 3)
@@ -55,6 +56,8 @@ class MotionSample:
     left_ticks: int
     right_ticks: int
     yaw: float  # IMU yaw, radians
+    tilt: float  # angle between the body's up axis and the vertical, radians
+    accel: tuple[float, float, float]  # accelerometer x, y, z, m/s^2
 
 
 class OpenCR:
@@ -101,11 +104,16 @@ class OpenCR:
         self.link.write(self.device_id, ADDR_CMD_VELOCITY, data)
 
     def read_motion(self) -> MotionSample:
+        """Wheels and IMU in one read, so the poll costs one round trip whatever it decodes."""
+        start = MOTION_BLOCK[0]
         data = self.link.read(self.device_id, *MOTION_BLOCK)
-        w, x, y, z = struct.unpack_from("<4f", data, 0)
-        left, right = struct.unpack_from("<2i", data, ADDR_PRESENT_POSITION - ADDR_IMU_ORIENTATION)
+        ax, ay, az = struct.unpack_from("<3f", data, ADDR_IMU_ACCELERATION - start)
+        w, x, y, z = struct.unpack_from("<4f", data, ADDR_IMU_ORIENTATION - start)
+        left, right = struct.unpack_from("<2i", data, ADDR_PRESENT_POSITION - start)
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return MotionSample(left, right, yaw)
+        # the body z axis' vertical component; clamped, as float32 rounding can leave [-1, 1]
+        tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+        return MotionSample(left, right, yaw, tilt, (ax, ay, az))
 
 
 def command_units(linear: float, angular: float, max_wheel_lsb: int = XM430_VELOCITY_LIMIT) -> tuple[int, int]:

@@ -4,13 +4,14 @@ Start-up follows turtlebot3_node: ping ID 200 and check the model, read the buil
 device status and the battery, write a zero command, the first heartbeat, then torque on.
 While running, ``advance()`` writes the heartbeat every ``heartbeat_s`` (turtlebot3_node:
 100 ms; the firmware stops the wheels after 500 ms without a change) and reads wheel
-positions and IMU yaw every 50 ms. Because the heartbeat is written by the control loop,
-a hung loop also stops the robot through the firmware; our command watchdog stops it
-sooner, and even while heartbeats still flow.
+positions and the IMU (yaw, tilt, acceleration) every 50 ms. Because the heartbeat is
+written by the control loop, a hung loop also stops the robot through the firmware; our
+command watchdog stops it sooner, and even while heartbeats still flow.
 """
 
 from __future__ import annotations
 
+from hal.base import Imu
 from hal.capture import Capture
 from hal.diffdrive import WheelOdometry, WheelSample, XM430_VELOCITY_LIMIT, limit_wheels
 from hal.opencr import (
@@ -46,6 +47,7 @@ class TurtleBotBackend(RealRobot):
         self._odo = WheelOdometry()
         self._next_beat = 0.0
         self._next_poll = 0.0
+        self._imu: Imu | None = None
 
     # --------------------------------------------------------------- limits
 
@@ -55,6 +57,12 @@ class TurtleBotBackend(RealRobot):
         v, w = limit_wheels(v, w, self.max_wheel_mps)
         cm_s, crad_s = command_units(v, w)
         return cm_s / 100.0, crad_s / 100.0
+
+    # --------------------------------------------------------------- sensors
+
+    def imu(self) -> Imu | None:
+        """The IMU as of the last poll (None before the first), for lift detection."""
+        return self._imu
 
     # ----------------------------------------------------------------- hooks
 
@@ -106,6 +114,7 @@ class TurtleBotBackend(RealRobot):
         sample = self.opencr.read_motion()
         heading = sample.yaw if self.spec.heading == "imu" else None
         self._odometry = self._odo.update(WheelSample(sample.left_ticks, sample.right_ticks, now, heading))
+        self._imu = Imu(sample.tilt, sample.accel, now)  # one reference swap, like _odometry: no lock
 
     def _disconnect(self) -> None:
         self.link.close()

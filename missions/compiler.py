@@ -6,6 +6,7 @@ holds runs, so the guard and the stop condition always take priority::
     Mission [-]
       Perceive
       Behave [o]
+        Lift guard [-]: Lifted? -> WhileLifted (RUNNING; with safety.lift)
         Stale camera guard [-]: CameraStale? -> Halt (RUNNING)
         Finish [-]: MissionDone? -> Halt
         Deliver {-}: DeliveryPending? -> approach, turn left, pause, turn back, depart, finish
@@ -26,6 +27,7 @@ import py_trees
 from behaviours.conditions import CameraStale, DeliveryPending, MissionDone, NewPatch, OnPatch
 from behaviours.localize import BayesUpdate, DoubleCheck, FinishDelivery
 from behaviours.motion import CrossPatch, DriveFor, FollowLine, Halt, OdometryTurn, TimedTurn
+from behaviours.lifted import Lifted, WhileLifted
 from behaviours.perceive import Perceive
 from behaviours.search import LineLost, SearchLine
 from behaviours.state import MissionState, PatchTracker
@@ -98,6 +100,14 @@ def search_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
                  memory=True)]
 
 
+def lift_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
+    """With ``safety.lift``: while the robot is off the floor, wheels at zero; its belief is void."""
+    lift = mission.spec.safety.lift
+    if lift is None:
+        return []
+    return [_seq("Lift guard", [Lifted("Lifted?", lift), WhileLifted("Wait to be put down")], memory=False)]
+
+
 def compile_mission(mission: LoadedMission) -> CompiledMission:
     spec = mission.spec
     perceive = Perceive("Perceive", spec.perception.line, spec.perception.colour, spec.colours, safety=spec.safety)
@@ -115,7 +125,8 @@ def compile_mission(mission: LoadedMission) -> CompiledMission:
     follow = FollowLine("Follow line", spec.line_following)
     behave = py_trees.composites.Selector(
         name="Behave", memory=False,
-        children=[guard, finish, delivery_branch(mission), read_patch, cross, *search_branch(mission), follow]
+        children=[*lift_branch(mission), guard, finish, delivery_branch(mission), read_patch, cross,
+                  *search_branch(mission), follow]
     )
     root = _seq(spec.name or "Mission", [perceive, behave], memory=False)
     return CompiledMission(mission, root)

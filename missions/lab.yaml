@@ -88,7 +88,7 @@ delivery:
   pause_s: 1.0
 
 stop_when: {all_delivered: true, time_s: 600}
-safety: {stale_frame_s: 0.3, reject_frozen_frames: true, reject_corrupted_frames: true}
+safety: {stale_frame_s: 0.3, reject_frozen_frames: true, reject_corrupted_frames: true, lift: {}}  # lift: stop and re-localize when picked up (IMU)
 runner: {tick_hz: 20}
 
 robot:

@@ -311,6 +311,22 @@ class StopWhen(Strict):
     time_s: Positive | None = Field(None, description="Finish after this many seconds.")
 
 
+class LiftDetection(Strict):
+    """A robot lifted and put down elsewhere (kidnapped) must not go on with its old belief."""
+
+    max_tilt_deg: Annotated[float, Field(gt=0.0, le=90.0)] = Field(
+        10.0, description="Lifted when the IMU says the body is tilted more than this from level."
+    )
+    max_accel_dev: Annotated[float, Field(gt=0.0, le=50.0)] = Field(
+        2.5, description="... or when the measured acceleration differs from gravity (9.81) by more than this, m/s^2."
+    )
+    confirm_s: NonNegative = Field(0.1, description="The tilt or acceleration must last this long (a bump does not).")
+    settle_s: Positive = Field(
+        1.0, description="Put down again after this long level and still (half the limits); then the filter "
+        "starts again from a uniform belief and delivers only after localization.min_updates new readings."
+    )
+
+
 class Safety(Strict):
     stale_frame_s: Positive = Field(0.5, description="Stop the robot when the newest frame is older than this.")
     reject_frozen_frames: bool = Field(
@@ -319,6 +335,10 @@ class Safety(Strict):
     )
     reject_corrupted_frames: bool = Field(
         False, description="Frames with rows of random bytes (a torn or garbled transfer) are not used."
+    )
+    lift: LiftDetection | None = Field(
+        None, description="Stop the wheels while the robot is lifted (IMU tilt or acceleration) and re-localize "
+        "from scratch once it is put down. Needs a backend with an IMU (turtlebot, sim); none: not watched."
     )
 
 
@@ -542,6 +562,11 @@ class Kidnap(Strict):
     before_m: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
         0.5, description="How far before that office's patch centre, along the tape, heading along it."
     )
+    lift_s: NonNegative = Field(
+        1.5, description="How long it is in the air: the wheels spin freely (odometry counts, the robot stays put) "
+        "and the IMU feels the tilt and the lift. 0: an instant teleport that no sensor notices."
+    )
+    tilt_deg: Annotated[float, Field(ge=0.0, le=90.0)] = Field(15.0, description="Body tilt while in the air.")
 
 
 class WheelSlip(Strict):

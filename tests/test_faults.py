@@ -117,15 +117,46 @@ def test_a_sudden_lighting_step_is_followed_and_patches_are_still_read() -> None
 
 
 def test_kidnap_is_noticed_and_the_robot_relocalizes_instead_of_delivering_wrongly() -> None:
-    """Lifted after three offices and put down before office 11. Without the mismatch test
-    (``localization.mismatch: null``) the still-confident belief delivers office 6's mail at
-    office 1 in this very run; benchmarks/run.py counts that over many kidnaps."""
-    result, hal = run_lab({"kidnaps": [{"at_s": 12.0, "to_office": 11}]}, targets=[4, 6])
+    """Teleported (``lift_s: 0``: no sensor feels it) after three offices to before office 11.
+    Without the mismatch test (``localization.mismatch: null``) and the lift guard the
+    still-confident belief delivers office 6's mail at office 1 in this very run (see the
+    lift test below); benchmarks/run.py counts that over many kidnaps."""
+    result, hal = run_lab({"kidnaps": [{"at_s": 12.0, "to_office": 11, "lift_s": 0}]}, targets=[4, 6])
     assert_recovered(result, hal)
     assert 11 in [u.true_office for u in result.state.updates]  # it really was put down there
+    assert not events(result, "lifted")  # nothing felt the teleport: the readings told
     relocalized = [t for t, _ in events(result, "relocalize")]
     assert relocalized and relocalized[0] > 12.0
     assert all(d.time > relocalized[0] for d in result.state.deliveries)
+
+
+KIDNAP = {"kidnaps": [{"at_s": 12.0, "to_office": 11}]}  # lifted for 1.5 s, tilted 15 degrees
+NO_MISMATCH_TEST = {"localization": {"mismatch": None}}
+
+
+def test_a_lifted_robot_stops_its_wheels_forgets_its_belief_and_relocalizes() -> None:
+    """The IMU feels the lift: wheels at zero in the air, belief uniform, no delivery before
+    min_updates readings taken after it was put down. The mismatch test is off, so the lift
+    guard alone must prevent the wrong delivery."""
+    result, hal = run_lab(KIDNAP, NO_MISMATCH_TEST, targets=[4, 6])
+    assert_recovered(result, hal)
+    (lifted, _), = events(result, "lifted")
+    (put_down, _), = events(result, "put_down")
+    assert 12.0 < lifted < 12.3 and 13.5 < put_down < 15.0  # lifted 12.0-13.5 s, then settles 1 s
+    assert all(v == 0.0 and w == 0.0 for t, v, w in hal.command_log if lifted <= t < put_down)
+    first = next(u for u in result.state.updates if u.time > lifted)
+    assert first.probability < 0.5  # the old belief is gone: one reading cannot make it confident
+    min_updates = 3
+    after = [u.time for u in result.state.updates if u.time > put_down]
+    assert all(d.time >= after[min_updates - 1] for d in result.state.deliveries)
+    assert 11 in [u.true_office for u in result.state.updates]
+
+
+def test_without_the_lift_guard_and_the_mismatch_test_that_kidnap_delivers_wrongly() -> None:
+    """The control for the two tests above: the scenario is one that does go wrong."""
+    result, hal = run_lab(KIDNAP, {**NO_MISMATCH_TEST, "safety": {"lift": None}}, targets=[4, 6])
+    assert [(d["office"], d["true_office"]) for d in result.summary()["false_deliveries"]] == [(6, 1)]
+    assert hal.command_log[-1][1:] == (0.0, 0.0)
 
 
 def test_a_missed_patch_is_absorbed_by_the_filter() -> None:

@@ -30,7 +30,7 @@ START_UP = [
     "ff ff fd 00 c8 1d 00 03 96 00" + " 00" * 24 + " 06 a0",  # write a zero command (150, six int32)
     "ff ff fd 00 c8 06 00 03 13 00 01 37 a7",               # first heartbeat (19 = 1)
     "ff ff fd 00 c8 06 00 03 95 00 01 4c 2d",               # torque on (149 = 1)
-    "ff ff fd 00 c8 07 00 02 60 00 30 00 ad ef",            # read IMU orientation .. wheel positions (96, 48)
+    "ff ff fd 00 c8 07 00 02 48 00 48 00 a7 df",            # read IMU acceleration .. wheel positions (72, 72)
 ]
 
 
@@ -174,6 +174,29 @@ def test_odometry_follows_the_wheels_and_the_imu(opencr, robot):
     assert odo.x == pytest.approx(opencr.state.distance, abs=0.02)
     assert odo.theta == pytest.approx(opencr.state.yaw, abs=0.02)
     assert odo.theta > 0.3 and abs(odo.y) < 0.03
+
+
+def test_a_robot_standing_level_reports_no_tilt_and_gravity_only(opencr, robot, frames):
+    assert make(opencr, frames).imu() is None  # not started: nothing polled yet
+    imu = robot.imu()  # start-up polled once
+    assert imu.tilt == pytest.approx(0.0, abs=1e-3)
+    assert imu.accel == pytest.approx((0.0, 0.0, 9.80665), abs=1e-4)
+    drive(robot, 0.15, 0.0, 0.0)
+    assert robot.imu().stamp > imu.stamp  # refreshed by every poll
+
+
+def test_a_tilted_or_lifted_robot_shows_in_the_imu_and_its_heading_stays_right(opencr, robot):
+    drive(robot, 0.5, 0.0, 1.0)
+    drive(robot, 0.15, 0.0, 0.0)
+    opencr.set_imu(math.radians(20), accel=(0.0, 3.3, 9.2))
+    assert wait_for(lambda: (robot.advance(0.05), robot.imu().tilt)[1] == pytest.approx(math.radians(20), abs=1e-3),
+                    timeout=1.0)
+    assert robot.imu().accel == pytest.approx((0.0, 3.3, 9.2), abs=1e-4)
+    drive(robot, 0.5, 0.0, 1.0)  # the firmware's cycles rewrite the orientation from the yaw ...
+    drive(robot, 0.15, 0.0, 0.0)
+    assert robot.imu().tilt == pytest.approx(math.radians(20), abs=1e-3)  # ... and keep the tilt
+    assert opencr.state.yaw > 0.6
+    assert robot.odometry().theta == pytest.approx(opencr.state.yaw, abs=0.02)  # yaw decoding unaffected
 
 
 def test_a_pulled_usb_cable_is_reconnected_with_the_robot_stopped_meanwhile(frames, tmp_path):

@@ -14,7 +14,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from hal.base import Backend, Frame, GroundTruth, Odometry, Pose
+from hal.base import Backend, Frame, GroundTruth, Imu, Odometry, Pose
 from hal.sim.camera import PinholeCamera, PoseTuple
 from hal.sim.faults import NO_FAULTS, CaptureFaults, FaultInjector
 from hal.sim.kinematics import DifferentialDrive
@@ -325,6 +325,10 @@ class SimBackend(Backend):
     def odometry(self) -> Odometry:
         x, y, theta = self._drive.odometry_pose
         return Odometry(x, y, theta, self._t)
+
+    def imu(self) -> Imu:
+        tilt, accel = self._faults.imu(self._t)
+        return Imu(tilt, accel, self._t)
 
     # ---------------------------------------------------------- ground truth
 

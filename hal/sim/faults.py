@@ -154,6 +154,12 @@ def erase_patch(world: World, office: int, palette: dict[str, list[float]], edge
 # ---------------------------------------------------------------- injector
 
 
+GRAVITY = 9.80665
+#: Lifting a robot by hand: about 0.3 g up for the first 0.3 s, and again when it is caught on the way down.
+LIFT_ACCEL, LIFT_JERK_S = 3.0, 0.3
+IMU_NOISE = 0.05  # m/s^2 per axis (and a fifth of a degree of tilt)
+
+
 class FaultInjector:
     """The fault schedule of one simulated run; :meth:`reset` starts it again."""
 
@@ -176,7 +182,8 @@ class FaultInjector:
 
     def reset(self, seed: int | None = None) -> None:
         self.seed = self.seed if seed is None else int(seed)
-        self._kidnapped = [False] * len(self.spec.kidnaps)
+        self._kidnapped: list[str | bool] = [False] * len(self.spec.kidnaps)  # False, "lifted", "done"
+        self._imu_rng = np.random.default_rng([self.seed, 7])
         self._passes = [0] * len(self.spec.missed_patches)
         self._near = [False] * len(self.spec.missed_patches)
         #: (time, kind, detail) of every fault that acted, for tests and reports.
@@ -224,15 +231,41 @@ class FaultInjector:
         out.flags.writeable = False
         return out
 
+    # --------------------------------------------------------------- imu
+
+    def imu(self, t: float) -> tuple[float, tuple[float, float, float]]:
+        """(tilt rad, accelerometer m/s^2) at ``t``: level and still, unless lifted by a kidnap.
+
+        In the air the body is tilted (gravity shows on the y axis) and, for the first and
+        last LIFT_JERK_S, accelerates up then is caught again on the way down.
+        """
+        tilt, lift = 0.0, 0.0
+        for k in self.spec.kidnaps:
+            if k.lift_s > 0 and k.at_s <= t < k.at_s + k.lift_s:
+                tilt = math.radians(k.tilt_deg)
+                if t < k.at_s + LIFT_JERK_S or t >= k.at_s + k.lift_s - LIFT_JERK_S:
+                    lift = LIFT_ACCEL
+        noise = self._imu_rng.normal(0.0, IMU_NOISE, 4)
+        tilt = abs(tilt + math.radians(0.2) * noise[3])
+        accel = (float(noise[0]), GRAVITY * math.sin(tilt) + float(noise[1]),
+                 GRAVITY * math.cos(tilt) + lift + float(noise[2]))
+        return tilt, accel
+
     # -------------------------------------------------------------- drive
 
     def act_on_drive(self, t: float, drive: DifferentialDrive) -> None:
         """Before integrating from ``t``: kidnaps due by then, and the slip burst in force."""
         for i, k in enumerate(self.spec.kidnaps):
-            if not self._kidnapped[i] and t >= k.at_s:
-                self._kidnapped[i] = True
-                pose = point_at(self.world, centre_s(self.world, k.to_office) - k.before_m)
-                drive.place(pose)
+            if self._kidnapped[i] == "done" or t < k.at_s:
+                continue
+            if not self._kidnapped[i]:
+                self._kidnapped[i] = "lifted"
+                drive.airborne = True
+                self.log.append((t, "lifted", f"for {k.lift_s:g} s, tilted {k.tilt_deg:g} deg"))
+            if t >= k.at_s + k.lift_s:
+                self._kidnapped[i] = "done"
+                drive.airborne = False
+                drive.place(point_at(self.world, centre_s(self.world, k.to_office) - k.before_m))
                 self.log.append((t, "kidnap", f"put down {k.before_m:g} m before office {k.to_office}"))
         burst = (0.0, 0.0)
         for s in self.spec.wheel_slips:

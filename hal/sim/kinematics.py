@@ -60,6 +60,8 @@ class DifferentialDrive:
         self._lag_keep = self._slip_keep = self._slip_kick = 0.0
         #: Extra relative slip of (left, right) on top of the random slip: an injected fault.
         self.slip_burst: tuple[float, float] = (0.0, 0.0)
+        #: Lifted off the floor (a kidnap in progress): the wheels turn, the body does not move.
+        self.airborne = False
 
     def place(self, pose: PoseTuple) -> None:
         """Move the robot (lifted and put down elsewhere); the encoders, and so odometry, do not notice."""
@@ -147,6 +149,8 @@ class DifferentialDrive:
         burst_l, burst_r = self.slip_burst
         true_l = enc_l * (1.0 + self._slip_left + burst_l)
         true_r = enc_r * (1.0 + self._slip_right + burst_r)
+        if self.airborne:
+            return  # wheels in the air: the encoders count, the robot goes nowhere
         tv = (true_l + true_r) / 2.0
         tw = (true_r - true_l) / WHEEL_SEPARATION_M
         self._x, self._y, self._th = _integrate_arc(self._x, self._y, self._th, tv, tw, h)

@@ -12,7 +12,9 @@ Modelled on OpenCR ``turtlebot3_ros2`` and Dynamixel2Arduino's slave (see
   (and stays zero until the next command write); the goal becomes wheel speeds
   (x 1263.63, clamped to 337), which an XM430 rejects above its Velocity Limit of 330
   (it keeps its previous goal); wheel positions, velocities and the IMU yaw integrate;
-- 149 (torque) takes effect on the wheels, and reads back, on the next cycle.
+- 149 (torque) takes effect on the wheels, and reads back, on the next cycle;
+- the IMU stands level and still (acceleration (0, 0, g)) until a test tilts or lifts it
+  with :meth:`OpenCREmulator.set_imu`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ MAX_LINEAR, MAX_ANGULAR = 0.2661, 1.854
 VELOCITY_CONSTANT = 1263.632956882
 FIRMWARE_CLAMP, MOTOR_LIMIT = 337, 330
 SEPARATION = 0.287
+GRAVITY = 9.80665
 
 # (address, size, writable) of every item the firmware registers
 _ITEMS = [
@@ -71,6 +74,7 @@ class OpenCRState:
     connected: bool = False
     last_beat_change: float = -1.0
     yaw: float = 0.0
+    tilt: float = 0.0  # roll about the body x axis, radians; kept across cycles
     distance: float = 0.0
     wheels: tuple[Wheel, Wheel] = field(default_factory=lambda: (Wheel(), Wheel()))
 
@@ -93,6 +97,7 @@ class OpenCREmulator(PtyDevice):
         self.table[9] = 2
         self.table[18] = device_status & 0xFF
         self.battery_v = battery_v
+        struct.pack_into("<3f", self.table, 72, 0.0, 0.0, GRAVITY)
         self._set_orientation(0.0)
         #: every command write (150..173 covered), heartbeat value change, and torque write
         self.commands: list[Command] = []
@@ -207,9 +212,21 @@ class OpenCREmulator(PtyDevice):
         self._set_orientation(st.yaw)
 
     def _set_orientation(self, yaw: float) -> None:
-        struct.pack_into("<4f", self.table, 96, math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
+        """Yaw about the vertical, then the state's roll about the body x axis (q_yaw * q_roll):
+        the host decodes the same yaw from it, and a tilt of exactly the roll."""
+        cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
+        cr, sr = math.cos(self.state.tilt / 2.0), math.sin(self.state.tilt / 2.0)
+        struct.pack_into("<4f", self.table, 96, cy * cr, cy * sr, sy * sr, sy * cr)
 
     # ----------------------------------------------------------- for tests
+
+    def set_imu(self, tilt_rad: float = 0.0, accel: tuple[float, float, float] = (0.0, 0.0, GRAVITY)) -> None:
+        """Tilt or lift the robot: the body rolls by ``tilt_rad`` (yaw unchanged) and the
+        accelerometer reads ``accel`` until the next call; the defaults stand it back level."""
+        with self.lock:
+            self.state.tilt = tilt_rad
+            struct.pack_into("<3f", self.table, 72, *accel)
+            self._set_orientation(self.state.yaw)
 
     def clear_recording(self) -> None:
         with self.lock:
