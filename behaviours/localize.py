@@ -90,8 +90,8 @@ class BayesUpdate(MissionBehaviour):
         update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
                              state.filter.belief.copy(), true_office)
         state.updates.append(update)
-        if state.updates_since_lift is not None:
-            state.updates_since_lift += 1
+        if state.fresh_updates is not None:
+            state.fresh_updates += 1
         state.event(now, "bayes_update", reading=colour, office=estimate.office,
                     probability=estimate.probability, true_office=true_office)
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
@@ -108,10 +108,10 @@ class BayesUpdate(MissionBehaviour):
 
     def _agreeing_readings(self) -> int:
         """Readings the delivery guard counts: all of them, or those since the last mismatch,
-        and never any from before the robot was last lifted."""
+        and never any from before the robot was last lifted or moved by a line search."""
         count = self.detector.consistent if self.detector is not None else len(self.state.updates)
-        since_lift = self.state.updates_since_lift
-        return count if since_lift is None else min(count, since_lift)
+        fresh = self.state.fresh_updates
+        return count if fresh is None else min(count, fresh)
 
 
 class FinishDelivery(MissionBehaviour):

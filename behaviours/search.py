@@ -10,6 +10,10 @@ until it is in the middle. If the line is lost again at the same place, what the
 leads nowhere (a long gap, a patch that was not recognised): the next search drives straight
 on past the place instead. If that finds nothing either, or the line is lost there a third
 time, the robot stops and the mission fails rather than wander off or shuttle for ever.
+
+A search moves the robot by an amount the filter's motion model does not know (backing up,
+driving on past a patch it did not read), so deliveries then wait for
+``localization.min_updates`` readings taken after it: the belief has to be confirmed anew.
 """
 
 from __future__ import annotations
@@ -86,6 +90,7 @@ class SearchLine(MissionBehaviour):
     def initialise(self) -> None:
         state = self.state
         state.line_lost_crossing = False
+        state.fresh_updates = 0  # backing up or driving on may pass patches unread: confirm the position anew
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")

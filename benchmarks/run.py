@@ -36,6 +36,13 @@ from benchmarks.suite.variants import VARIANTS  # noqa: E402
 DEFAULT_SPEED = {"seed": 0.03, "lab": 0.18}
 SPEEDS = {"seed": [0.03, 0.06, 0.10, 0.14, 0.18, 0.22, 0.26], "lab": [0.14, 0.18, 0.20, 0.22, 0.24, 0.26]}
 MISSION_S = {"seed": 370.0, "lab": 72.0}  # typical mission time, for placing soak faults
+NO_MISMATCH = ("no mismatch test", {"localization": {"mismatch": None}})
+NO_LIFT = ("no lift guard", {"safety": {"lift": None}})
+#: The same fault runs with a recovery switched off: what each recovery is worth.
+ABLATIONS: dict[str, list[tuple[str, dict[str, Any]]]] = {
+    "kidnaps": [NO_LIFT, ("no lift guard, no mismatch test", {**NO_LIFT[1], **NO_MISMATCH[1]})],
+    "missed_patches": [NO_MISMATCH], "false_patches": [NO_MISMATCH],
+}
 README_BEGIN, README_END = "<!-- benchmark:begin -->", "<!-- benchmark:end -->"
 
 
@@ -63,10 +70,10 @@ def plan(args: argparse.Namespace) -> dict[str, list[tuple[Callable[..., Any], d
             spec = scenario(fault, seed, MISSION_S["lab"])
             tasks["faults"].append((runs.fault_run, {"variant": "lab/generated", "fault": fault, "seed": seed,
                                                      "spec": spec}))
-            if fault in ("kidnaps", "missed_patches", "false_patches"):
+            for label, overrides in ABLATIONS.get(fault, []):
                 tasks["faults"].append((runs.fault_run, {
                     "variant": "lab/generated", "fault": fault, "seed": seed, "spec": spec,
-                    "overrides": {"localization": {"mismatch": None}}, "label": "lab/generated, no mismatch test"}))
+                    "overrides": overrides, "label": f"lab/generated, {label}"}))
         for seed in range(1, max(1, soak // 4) + 1):
             tasks["faults"].append((runs.fault_run, {"variant": "seed/generated", "fault": fault, "seed": seed,
                                                      "spec": scenario(fault, seed, MISSION_S["seed"])}))
