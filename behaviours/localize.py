@@ -57,6 +57,11 @@ class DoubleCheck(MissionBehaviour):
         return Status.SUCCESS
 
 
+#: After a line search that backed up or drove on: the next patch may be the one just read (-1),
+#: the expected one (0), or the one after it, if the search passed a patch it did not read (+1).
+SEARCH_SHIFT = {-1: 0.2, 0: 0.4, 1: 0.4}
+
+
 class BayesUpdate(MissionBehaviour):
     """Predict with u, update with the checked colour; queue a delivery if confident at a target."""
 
@@ -79,6 +84,9 @@ class BayesUpdate(MissionBehaviour):
         now = self.hal.now()
         filt = state.filter
         filt.predict(CONTROLS[self.cfg.control])
+        if state.search_moved:  # a line search drove along the loop: maybe one office more, or one less
+            filt.shift_mix(SEARCH_SHIFT)
+            state.search_moved = False
         verdict = self.detector.check(filt.predictive(), colour) if self.detector is not None else None
         filt.update(colour)
         if verdict is not None and verdict.mismatch and self.cfg.mismatch is not None:
@@ -108,7 +116,7 @@ class BayesUpdate(MissionBehaviour):
 
     def _agreeing_readings(self) -> int:
         """Readings the delivery guard counts: all of them, or those since the last mismatch,
-        and never any from before the robot was last lifted or moved by a line search."""
+        and never any from before the robot was last lifted."""
         count = self.detector.consistent if self.detector is not None else len(self.state.updates)
         fresh = self.state.fresh_updates
         return count if fresh is None else min(count, fresh)

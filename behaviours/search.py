@@ -11,9 +11,10 @@ leads nowhere (a long gap, a patch that was not recognised): the next search dri
 on past the place instead. If that finds nothing either, or the line is lost there a third
 time, the robot stops and the mission fails rather than wander off or shuttle for ever.
 
-A search moves the robot by an amount the filter's motion model does not know (backing up,
-driving on past a patch it did not read), so deliveries then wait for
-``localization.min_updates`` readings taken after it: the belief has to be confirmed anew.
+A search that drives along the loop (backing up, driving on) may pass a patch it does not
+read (one the changed light washed out, say) or back onto the one just read, which the
+filter's motion model does not expect: the next Bayes update then also allows one office
+more or one less (``SEARCH_SHIFT`` in behaviours/localize.py). A sweep in place does not.
 """
 
 from __future__ import annotations
@@ -39,6 +40,10 @@ TOLERANCE_RAD = math.radians(2.0)
 REPEAT_RADIUS_M = 0.5
 #: ... the first repeat drives straight on past the place; the next one fails the mission.
 MAX_REPEATS = 2
+#: Only a search this soon after the last one can be a repeat (a lap later the same place is a new loss).
+REPEAT_WITHIN_S = 30.0
+#: A search driving farther than this along the loop (backing up, driving on) may pass a patch unread.
+ALONG_M = 0.05
 
 
 class LineLost(Condition):
@@ -79,7 +84,7 @@ class SearchLine(MissionBehaviour):
         self._legs: list[tuple[str, float]] = []
         self._origin: tuple[float, float] = (0.0, 0.0)
         self._heading = 0.0
-        self._found_at: tuple[float, float] | None = None  # odometry where the last search succeeded
+        self._found_at: tuple[float, float, float] | None = None  # odometry x, y and time the last search succeeded
         self._repeats = 0
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
 
@@ -90,11 +95,12 @@ class SearchLine(MissionBehaviour):
     def initialise(self) -> None:
         state = self.state
         state.line_lost_crossing = False
-        state.fresh_updates = 0  # backing up or driving on may pass patches unread: confirm the position anew
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")
-        if self._found_at is not None and math.dist(self._found_at, (odo.x, odo.y)) < REPEAT_RADIUS_M:
+        now = self.hal.now()
+        if (self._found_at is not None and math.dist(self._found_at[:2], (odo.x, odo.y)) < REPEAT_RADIUS_M
+                and now - self._found_at[2] < REPEAT_WITHIN_S):
             self._repeats += 1
         else:
             self._repeats = 0
@@ -105,6 +111,8 @@ class SearchLine(MissionBehaviour):
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
             self._legs = [("ahead", self.cfg.ahead_m)]
         state.searching = self._legs[0][0] != "ahead"
+        if any(kind in ("back", "ahead") and goal > ALONG_M for kind, goal in self._legs):
+            state.search_moved = True  # it may pass a patch unread, or back onto the last one
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
 
@@ -134,7 +142,7 @@ class SearchLine(MissionBehaviour):
         assert odo is not None
         offset = self._line_offset()
         if offset is not None and abs(offset) <= CENTRED:
-            self._found_at = (odo.x, odo.y)
+            self._found_at = (odo.x, odo.y, self.hal.now())
             state.event(self.hal.now(), "search_done", found=True)
             return Status.SUCCESS
         if offset is not None and self._crept < CREEP_M:  # in view at one side: creep towards it

@@ -71,6 +71,18 @@ class LoopBayesFilter:
         self.belief = self._normalised(out)
         return self.belief
 
+    def shift_mix(self, weights: Mapping[int, float]) -> np.ndarray:
+        """Move the mass by a further k offices with probability ``weights[k]`` (k may be negative):
+        a displacement the controls do not cover, such as a line search that backed up or drove on."""
+        total = float(sum(weights.values()))
+        if not total > 0.0:
+            raise ValueError(f"shift weights must sum to more than 0, got {dict(weights)}")
+        out = np.zeros(self.n)
+        for k, w in weights.items():
+            out += (w / total) * np.roll(self.belief, int(k))
+        self.belief = out
+        return self.belief
+
     def update(self, reading: str) -> np.ndarray:
         """Multiply by p(z | x) and normalise; the result is the posterior."""
         likelihood = self._likelihood[reading]

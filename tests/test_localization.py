@@ -136,3 +136,13 @@ def test_lab_mission_localizes_within_three_perfect_readings() -> None:
         state.filter.step(1, colour)
     assert state.filter.estimate().office == 2
     assert state.filter.estimate().probability >= 0.9
+
+
+def test_shift_mix_moves_mass_by_the_weighted_offsets_around_the_loop() -> None:
+    """After a line search the next patch may be the last one again, the expected one or one more."""
+    filt = LoopBayesFilter(["a", "b", "c", "d"], {1: {1: 1.0}}, {z: {"a": 0.25, "b": 0.25, "c": 0.25, "d": 0.25}
+                                                                for z in "abcd"})
+    filt.belief = np.array([0.0, 0.0, 0.0, 1.0])
+    out = filt.shift_mix({-1: 0.2, 0: 0.4, 1: 0.4})
+    assert np.allclose(out, [0.4, 0.0, 0.2, 0.4])  # office 3 -> 2 (0.2), 3 (0.4), 0 round the loop (0.4)
+    assert np.isclose(out.sum(), 1.0)
