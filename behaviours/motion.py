@@ -187,15 +187,21 @@ class OdometryTurn(MissionBehaviour):
         return Status.RUNNING
 
 
+#: The line band counts as bare floor (not a patch the colour reading failed to recognise)
+#: when at least this share of it is unsaturated.
+BARE_FLOOR_SHARE = 0.5
+
+
 class CrossPatch(MissionBehaviour):
     """Drive straight over a patch (the line is hidden under it).
 
     'timed': for ``duration_s``. 'until_clear': until the patch has ended and the line is
     seen again, holding the odometry heading if asked; fails the mission if the patch has
-    not ended after ``max_distance_m``. When the patch has ended but no line shows within
-    ``beyond_patch_m`` (the patch lies on a curve and the straight crossing left the tape
-    beside it), the crossing hands over to the line search at once: the tape ran under the
-    patch, so it is near, and a sweep in place finds it.
+    not ended after ``max_distance_m``. When the patch has ended and the line band shows bare
+    floor but no line within ``beyond_patch_m`` (the patch lies on a curve and the straight
+    crossing left the tape beside it), the crossing hands over to the line search at once: the
+    tape ran under the patch, so it is near, and a sweep in place finds it. (A band that is
+    still saturated is a patch the colour reading no longer recognises: drive on.)
     """
 
     moves = True
@@ -233,8 +239,9 @@ class CrossPatch(MissionBehaviour):
             if not state.tracker.on_patch and line_seen:
                 return Status.SUCCESS
             if not state.tracker.on_patch and self._beyond_patch():
-                return Status.SUCCESS  # lost-line handling takes over from the patch's end
-            if state.tracker.on_patch and elapsed * self.cfg.speed > self.cfg.max_distance_m:
+                return Status.SUCCESS  # the line search takes over beside the patch
+            limit = self.cfg.max_distance_m + (self.cfg.beyond_patch_m if self._patch_end is not None else 0.0)
+            if elapsed * self.cfg.speed > limit:
                 self.hal.stop()
                 state.failure = f"patch did not end within {self.cfg.max_distance_m:g} m"
                 return Status.FAILURE
@@ -242,7 +249,8 @@ class CrossPatch(MissionBehaviour):
         return Status.RUNNING
 
     def _beyond_patch(self) -> bool:
-        """Off the patch without the line: True once ``beyond_patch_m`` past its end, asking for a search."""
+        """Off the patch without the line: True once ``beyond_patch_m`` past its end with the line
+        band on bare floor, asking for a search."""
         now, odo = self.hal.now(), self.hal.odometry()
         if self._patch_end is None:
             self._patch_end = (now, odo)
@@ -251,9 +259,10 @@ class CrossPatch(MissionBehaviour):
             gone = math.dist((odo.x, odo.y), (end_odo.x, end_odo.y))
         else:
             gone = (now - end_time) * self.cfg.speed
-        if gone < self.cfg.beyond_patch_m:
-            return False
         state = self.state
+        on_floor = state.line is not None and state.line.floor_share >= BARE_FLOOR_SHARE
+        if gone < self.cfg.beyond_patch_m or not on_floor:
+            return False
         seen = state.line_seen  # the side the line was last seen on is the first side to sweep
         position, width = (seen.position_px, seen.image_width) if seen is not None else (0.0, 0)
         state.line_seen = LineSighting(now, odo, position, width)  # the tape left the patch near here

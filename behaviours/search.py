@@ -94,7 +94,7 @@ class SearchLine(MissionBehaviour):
 
     def initialise(self) -> None:
         state = self.state
-        state.line_lost_crossing = False
+        from_crossing, state.line_lost_crossing = state.line_lost_crossing, False
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")
@@ -108,11 +108,11 @@ class SearchLine(MissionBehaviour):
         self._crept, self._creeping = 0.0, False
         if self._repeats == 0:
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
+            if from_crossing:  # off a patch beside the tape, or on one the colours no longer show: on
+                self._legs.append(("ahead", self.cfg.ahead_m))
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
             self._legs = [("ahead", self.cfg.ahead_m)]
         state.searching = self._legs[0][0] != "ahead"
-        if any(kind in ("back", "ahead") and goal > ALONG_M for kind, goal in self._legs):
-            state.search_moved = True  # it may pass a patch unread, or back onto the last one
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
 
@@ -157,6 +157,8 @@ class SearchLine(MissionBehaviour):
             kind, goal = self._legs[0]
             if kind in ("back", "ahead"):
                 if math.dist(self._origin, (odo.x, odo.y)) < goal:
+                    if goal > ALONG_M:
+                        state.search_moved = True  # it may pass a patch unread, or back onto the last one
                     steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
                     self.hal.command(-self.cfg.speed if kind == "back" else self.cfg.speed, steer)
                     return Status.RUNNING

@@ -149,6 +149,10 @@ class LineDetector(Strict):
     max_chroma: NonNegative = Field(
         45.0, description="'robust': pixels more saturated than this (max-min RGB) are patch, never line."
     )
+    white_balance: bool = Field(
+        True, description="'robust': where no line shows, look again with the band's colours balanced on "
+        "its floor (a colour cast makes the grey floor look saturated). Frames showing the line are unchanged."
+    )
 
 
 class ColourReading(Strict):

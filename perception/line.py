@@ -38,13 +38,14 @@ class LineObservation:
 
     ``contrast`` is grey levels (robust: peak smoothed darkness below the floor; column:
     median minus darkest of the smoothed band mean); ``width_px`` is the dark run's width
-    at half contrast (0 when lost).
+    at half contrast (0 when lost); ``floor_share`` tells bare floor (near 1) from a patch.
     """
 
     found: bool
     position_px: float | None
     contrast: float
     width_px: float
+    floor_share: float = 1.0  # 'robust': share of the band that is unsaturated (floor or tape), not patch
 
 
 def band_rows(height: int, band: Band) -> slice:
@@ -117,20 +118,54 @@ def find_line_column(image: np.ndarray, band: Band, smoothing_px: int) -> LineOb
     return LineObservation(True, float(darkest), contrast, width)
 
 
-def _lost(contrast: float = 0.0) -> LineObservation:
-    return LineObservation(False, None, contrast, 0.0)
+def _lost(contrast: float = 0.0, floor_share: float = 0.0) -> LineObservation:
+    return LineObservation(False, None, contrast, 0.0, floor_share)
 
 
 def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
-    """Sub-pixel line centre from floor-relative darkness of unsaturated band pixels."""
+    """Sub-pixel line centre from floor-relative darkness of unsaturated band pixels.
+
+    With ``cfg.white_balance``, a band where no line shows is looked at once more with its
+    colours balanced on the floor: a colour cast (a warm lamp, a blue dusk) makes the grey
+    floor look coloured, and the saturation test would then throw the floor away with the
+    patches. Frames where the line shows are never changed by this.
+    """
     band = sampled_rows(image, cfg.band)
+    found = _robust_in_band(band, cfg)
+    if found.found or not cfg.white_balance:
+        return found
+    balanced = balance_on_floor(band)
+    if balanced is None:
+        return found
+    again = _robust_in_band(balanced, cfg)
+    return again if again.found else found
+
+
+def balance_on_floor(band: np.ndarray) -> np.ndarray | None:
+    """``band`` with each channel scaled so the floor comes out grey, or None if it already is.
+
+    The floor is taken as the brighter half of the band's pixels (the tape is darker, and the
+    band is mostly floor whenever a line can be seen at all); on a patch this balances the
+    patch instead, which is harmless: a uniform patch shows no line either way.
+    """
+    grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
+    bright = (grey >= grey_percentile(grey, None, 50.0)).astype(np.uint8)
+    floor = np.array(cv2.mean(band, mask=bright)[:3])
+    if floor.min() <= 0.0 or floor.max() - floor.min() < 8.0:
+        return None  # no cast to speak of: the first look was the right one
+    gains = np.clip(floor.mean() / floor, 0.5, 2.0)
+    return cv2.multiply(band, tuple(float(g) for g in gains) + (0.0,), dtype=cv2.CV_8U)
+
+
+def _robust_in_band(band: np.ndarray, cfg: LineDetector) -> LineObservation:
     rows = band.shape[0]
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
     valid = cv2.threshold(chroma(band), cfg.max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
     n_valid = int(cv2.countNonZero(valid))
+    share = n_valid / grey.size
     if n_valid < MIN_BAND_VALID * grey.size:
-        return _lost()
+        return _lost(0.0, share)
 
     floor = grey_percentile(grey, valid, FLOOR_PERCENTILE)
     dark = cv2.subtract(cv2.bitwise_not(grey), 255.0 - floor)  # floor - grey, clipped at 0
@@ -144,7 +179,7 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     peak = int(np.argmax(profile))
     contrast = float(profile[peak])
     if contrast < cfg.min_contrast or contrast <= 0.0:
-        return _lost(contrast)
+        return _lost(contrast, share)
     half = contrast / 2.0
     left, right = _region(profile, peak, half)
     # Weight by darkness above the half level: columns at the region's rounded edges then
@@ -154,7 +189,7 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     # Width at half maximum of the unsmoothed profile (smoothing widens a narrow tape).
     top = left + int(np.argmax(raw[left : right + 1]))
     w_left, w_right = _region(raw, top, raw[top] / 2.0)
-    return LineObservation(True, centre, contrast, float(w_right - w_left + 1))
+    return LineObservation(True, centre, contrast, float(w_right - w_left + 1), share)
 
 
 def detect_line(image: np.ndarray, cfg: LineDetector) -> LineObservation:

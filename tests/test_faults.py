@@ -105,6 +105,30 @@ def test_frame_checks_tell_frozen_and_garbled_frames_from_good_ones() -> None:
     assert garbled_rows(floor) == 0.0 and garbled_rows(torn) > 0.0
 
 
+@pytest.mark.parametrize("white_balance", [True, False])
+def test_a_warm_colour_cast_does_not_hide_the_line(white_balance: bool) -> None:
+    """An 8% warm cast makes the grey floor as saturated as a patch (max_chroma 25): the line
+    detector's second look, balanced on the floor, still finds the tape; without it the robot
+    loses the line within seconds and the search cannot find it."""
+    result, hal = run_lab({"lighting_steps": [{"at_s": 4.26, "gain": 0.956, "cast": [1.082, 1.067, 0.919]}]},
+                          {"perception": {"line": {"white_balance": white_balance}}})
+    if white_balance:
+        assert_recovered(result, hal)
+        assert not events(result, "search_started")
+    else:
+        assert_failed_cleanly(result, hal, "line lost")
+
+
+def test_a_dim_step_on_a_blue_patch_is_crossed_and_the_tape_found() -> None:
+    """Night falls (x0.57) during the delivery at office 4: the dimmed blue patch reads as no
+    colour and unsaturated, so the crossing thinks it has ended; the search it hands over to
+    sweeps on the patch, finds nothing there, drives on off it and finds the tape."""
+    result, hal = run_lab({"lighting_steps": [{"at_s": 30.89, "gain": 0.573, "cast": [0.91, 0.92, 0.933]}]},
+                          seed=6)
+    assert_recovered(result, hal)
+    assert events(result, "crossing_lost_line") and all(d["found"] for _, d in events(result, "search_done"))
+
+
 def test_a_sudden_lighting_step_is_followed_and_patches_are_still_read() -> None:
     result, hal = run_lab({"lighting_steps": [{"at_s": 21.0, "gain": 0.6, "cast": [1.0, 0.95, 0.85]}]}, targets=[4, 6])
     assert_recovered(result, hal)
