@@ -7,6 +7,7 @@ while torque is switched on and off again.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -18,9 +19,12 @@ from hal.xm430_bus import MODEL_NAMES, VELOCITY_MODE, XM430_W210_MODEL, XM430Pai
 from missions.errors import CameraError, CommunicationError, DeviceError, MissionRunnerError
 from missions.loader import LoadedMission
 from missions.schema import RobotSpec
+from perception.lift import GRAVITY
 
 OK, FAIL, SKIP = "ok", "FAIL", "skip"
 TORQUE_SETTLE_S = 0.06  # the OpenCR refreshes its torque register every 20 ms
+#: Standing still on the floor, the IMU should read within these of level and of gravity.
+IMU_LEVEL_DEG, IMU_STILL_M_S2 = 5.0, 1.0
 
 
 @dataclass(frozen=True)
@@ -115,6 +119,7 @@ def _check_opencr(report: DoctorReport, link: DynamixelLink, robot: RobotSpec) -
                f"firmware {info.firmware}, {info.build} build")
     _step(report, "wheel motors", lambda: _opencr_motors(opencr))
     _step(report, "battery", lambda: _battery(opencr.battery_voltage(), robot.min_battery_v))
+    _step(report, "IMU", lambda: _imu(opencr))
     _step(report, "torque", lambda: _opencr_torque(opencr))
 
 
@@ -124,6 +129,20 @@ def _opencr_motors(opencr: OpenCR) -> tuple[str, str, str]:
         return (FAIL, f"the OpenCR reports them missing (device_status {status})",
                 "check the motor cables to the OpenCR and the power switch, then power-cycle the OpenCR")
     return OK, "connected to the OpenCR (device_status 0)", ""
+
+
+def _imu(opencr: OpenCR) -> tuple[str, str, str]:
+    """Standing on the floor the IMU must read level and still: else the lift guard (safety.lift)
+    would hold the wheels at zero the whole run."""
+    sample = opencr.read_motion()
+    tilt = math.degrees(sample.tilt)
+    off = abs(math.sqrt(sum(a * a for a in sample.accel)) - GRAVITY)
+    detail = f"tilt {tilt:.1f} deg, acceleration {off:.2f} m/s^2 off gravity"
+    if tilt > IMU_LEVEL_DEG or off > IMU_STILL_M_S2:
+        return (FAIL, detail + " while it should stand level and still",
+                "stand the robot on a level floor; if it is, recalibrate the IMU (power-cycle the OpenCR "
+                "with the robot still)")
+    return OK, detail, ""
 
 
 def _opencr_torque(opencr: OpenCR) -> tuple[str, str, str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -50,6 +51,7 @@ def test_a_healthy_turtlebot_passes_every_check(capsys, frames):
         assert "ID 200: model 0x5000, firmware 5, Waffle build" in line(lines, "ok", "OpenCR")
         assert "device_status 0" in line(lines, "ok", "wheel motors")
         assert "12.10 V (minimum 11.00 V)" in line(lines, "ok", "battery")
+        assert "tilt 0.0 deg, acceleration 0.00 m/s^2 off gravity" in line(lines, "ok", "IMU")
         assert "switches on and off" in line(lines, "ok", "torque")
         assert "first 640x480 frame" in line(lines, "ok", "camera")
         assert lines[-1] == "ready: every check passed"
@@ -80,6 +82,11 @@ def test_an_opencr_that_does_not_answer_and_a_flat_battery_are_explained(capsys,
         assert "device_status -1" in line(lines, "FAIL", "wheel motors")
         assert "10.20 V, below robot.min_battery_v 11.00 V" in line(lines, "FAIL", "battery")
         assert lines[-1] == "2 problems to fix before a run"
+        emu.set_imu(math.radians(12.0))  # propped on something: the lift guard would never let it drive
+        code, lines = doctor(capsys, str(LAB), "--port", emu.path, "--camera", str(frames))
+        assert "tilt 12.0 deg" in line(lines, "FAIL", "IMU") and any("level floor" in x for x in lines)
+        assert lines[-1] == "3 problems to fix before a run"
+        emu.set_imu()
         emu.silent = True
         code, lines = doctor(capsys, str(LAB), "--port", emu.path, "--camera", str(frames))
         assert code == 1
