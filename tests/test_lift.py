@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from hal.sim.backend import SimBackend
 from hal.sim.worlds import build_world
@@ -60,10 +61,7 @@ def test_held_level_but_jerked_up_is_a_lift_too_and_shaking_delays_the_put_down(
 
 
 def sim(kidnap: dict) -> SimBackend:
-    text = open(LAB).read()
-    import yaml
-
-    data = yaml.safe_load(text)
+    data = yaml.safe_load(Path(LAB).read_text())
     data["sim"]["faults"] = {"kidnaps": [kidnap]}
     mission = load_mission_text(yaml.safe_dump(data), LAB, base_path=Path(LAB))
     world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
