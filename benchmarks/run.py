@@ -1,7 +1,7 @@
 """The benchmark suite: the report's method (missions/seed.yaml) against ours (missions/lab.yaml),
 side by side in one run, on the generated lab world and on the floor-image world.
 
-    python benchmarks/run.py              # the full suite (62 min measured on 2 shared cores)
+    python benchmarks/run.py              # the full suite (54 min measured on 2 busy cores)
     python benchmarks/run.py --quick      # every section with small counts (about 10 min)
     python benchmarks/run.py --soak 40    # a longer fault soak
     python benchmarks/run.py --readme     # also put the tables into README.md

@@ -1,11 +1,11 @@
-# Colour calibration for /work/main/missions/lab_calibrated.yaml, written by `mission calibrate` on 2026-12-13T23:15:00
+# Colour calibration for /work/main/missions/lab_calibrated.yaml, written by `mission calibrate` on 2026-12-14T01:32:35
 # from a simulated lap (seed 101, light: fluorescent).
 # Lap: 13 patches matched to the map; patch-middle frames read right: 100.0%, double-checks read right: 100.0%, labels agree with the simulator for 13/13 patches.
 # Use it from the mission:
 #   colours: {method: calibrated, file: /work/main/benchmarks/results/calibration_generated_fluorescent.yaml}
 #   localization: {measurement_model: calibration, ...}
 format: 1
-created: '2026-12-13T23:15:00'
+created: '2026-12-14T01:32:35'
 source: {kind: sim, mission: generated, seed: 101, lighting: fluorescent}
 map: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
 space: floor_line
