@@ -41,17 +41,18 @@ class RealRobot(Backend):
     #: Human name of the drive device, for messages ("OpenCR", "wheel motors").
     device_name = "robot"
 
-    def __init__(self, camera: Capture, *, port: str, command_timeout_s: float, reconnect: Reconnect,
-                 release_torque: bool = True, service_period_s: float = 0.05) -> None:
+    def __init__(self, spec: RobotSpec, camera: Capture, *, port: str | None = None,
+                 service_period_s: float = 0.05) -> None:
         self._t0 = time.monotonic()
-        self.link: DynamixelLink | None = None
-        self.release_torque = release_torque
+        self.spec = spec
+        self.port = port or spec.port
+        self.link = robot_link(spec, self.port)
+        self.release_torque = spec.release_torque_on_exit
         self.camera = camera
         self.camera.clock = self.now  # frames are stamped on this backend's clock
-        self.port = port
-        self.reconnect_policy = reconnect
+        self.reconnect_policy: Reconnect = spec.reconnect
         self.service_period_s = service_period_s
-        self.watchdog = CommandWatchdog(command_timeout_s, self._watchdog_zero)
+        self.watchdog = CommandWatchdog(spec.command_timeout_s, self._watchdog_zero)
         #: Times the link dropped, and reconnects that succeeded (diagnostics, telemetry).
         self.link_drops = 0
         self.reconnects = 0
@@ -64,7 +65,7 @@ class RealRobot(Backend):
         self._down_since: float | None = None
         self._down_reason = ""
         self._next_attempt = 0.0
-        self._delay = reconnect.first_delay_s
+        self._delay = spec.reconnect.first_delay_s
         self._send_lock = threading.Lock()
 
     # ------------------------------------------------------ subclass hooks
@@ -81,17 +82,17 @@ class RealRobot(Backend):
     def _service(self, now: float) -> None:
         """Periodic device work between ticks (heartbeat, odometry poll); must be quick."""
 
-    @abc.abstractmethod
     def _open_link(self) -> None:
         """Open the serial link only (no device traffic); a no-op if it is open."""
+        self.link.open()
 
     @abc.abstractmethod
     def _torque_off(self) -> None:
         """Switch the wheel motors' torque off."""
 
-    @abc.abstractmethod
     def _disconnect(self) -> None:
         """Close the link (no device traffic)."""
+        self.link.close()
 
     def _release(self) -> None:
         """Zero first, torque off second, each tried on its own; the link is closed last."""

@@ -21,7 +21,7 @@ from hal.opencr import (
     OpenCRInfo,
     command_units,
 )
-from hal.robot import RealRobot, robot_link
+from hal.robot import RealRobot
 from missions.errors import DeviceError
 from missions.schema import RobotSpec
 
@@ -34,11 +34,7 @@ class TurtleBotBackend(RealRobot):
     device_name = "OpenCR"
 
     def __init__(self, spec: RobotSpec, camera: Capture, *, port: str | None = None) -> None:
-        super().__init__(camera, port=port or spec.port, command_timeout_s=spec.command_timeout_s,
-                         reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
-                         service_period_s=POLL_PERIOD_S)
-        self.spec = spec
-        self.link = robot_link(spec, self.port)
+        super().__init__(spec, camera, port=port, service_period_s=POLL_PERIOD_S)
         self.opencr = OpenCR(self.link)
         #: Fastest a wheel may be asked to turn: the XM430-W210's Velocity Limit, as the firmware converts.
         self.max_wheel_mps = XM430_VELOCITY_LIMIT / FIRMWARE_VELOCITY_CONSTANT
@@ -115,12 +111,6 @@ class TurtleBotBackend(RealRobot):
         heading = sample.yaw if self.spec.heading == "imu" else None
         self._odometry = self._odo.update(WheelSample(sample.left_ticks, sample.right_ticks, now, heading))
         self._imu = Imu(sample.tilt, sample.accel, now)  # one reference swap, like _odometry: no lock
-
-    def _disconnect(self) -> None:
-        self.link.close()
-
-    def _open_link(self) -> None:
-        self.link.open()
 
     def _torque_off(self) -> None:
         self.opencr.set_torque(False)

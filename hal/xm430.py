@@ -20,7 +20,7 @@ from hal.diffdrive import (
     wheel_speeds,
 )
 from hal.dynamixel.errors import HardwareAlert
-from hal.robot import RealRobot, robot_link
+from hal.robot import RealRobot
 from hal.xm430_bus import BUS_WATCHDOG_TRIPPED, XM430Pair, bus_watchdog_units, describe_hardware_error
 from missions.errors import DeviceError
 from missions.schema import RobotSpec
@@ -34,11 +34,7 @@ class XM430Backend(RealRobot):
     device_name = "wheel motors"
 
     def __init__(self, spec: RobotSpec, camera: Capture, *, port: str | None = None) -> None:
-        super().__init__(camera, port=port or spec.port, command_timeout_s=spec.command_timeout_s,
-                         reconnect=spec.reconnect, release_torque=spec.release_torque_on_exit,
-                         service_period_s=POLL_PERIOD_S)
-        self.spec = spec
-        self.link = robot_link(spec, self.port)
+        super().__init__(spec, camera, port=port, service_period_s=POLL_PERIOD_S)
         self.wheels = XM430Pair(self.link, *spec.wheel_ids)
         #: Largest |Goal Velocity| we send: the motors' Velocity Limit, never above the XM430-W210 default.
         self.velocity_limit = XM430_VELOCITY_LIMIT
@@ -114,12 +110,6 @@ class XM430Backend(RealRobot):
         left = state[self.wheels.left_id].present_position
         right = state[self.wheels.right_id].present_position
         self._odometry = self._odo.update(WheelSample(left, right, now))
-
-    def _disconnect(self) -> None:
-        self.link.close()
-
-    def _open_link(self) -> None:
-        self.link.open()
 
     def _torque_off(self) -> None:
         self.wheels.set_torque(False)

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
+from emulators.rig import wait_for
 from hal.capture import Capture, libcamera_pipeline, parse_source, resolve_source
 from missions.errors import CameraError
 
@@ -32,15 +33,6 @@ def failure(cap: Capture) -> str | None:
     except CameraError as exc:
         return str(exc)
     return None
-
-
-def wait_for(condition, timeout: float = 3.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(0.005)
-    return condition()
 
 
 def test_an_image_folder_replays_in_order_as_rgb_at_the_mission_size(tmp_path):
