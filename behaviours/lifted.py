@@ -55,7 +55,7 @@ class WhileLifted(MissionBehaviour):
         abandoned = state.pending.office if state.pending is not None else None
         state.pending = None
         state.filter.relocalize(1.0)
-        state.fresh_updates = 0
+        state.updates_at_lift = len(state.updates)
         state.line_seen = None
         state.line_lost_crossing = False
         if state.tracker.on_patch:

@@ -98,8 +98,6 @@ class BayesUpdate(MissionBehaviour):
         update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
                              state.filter.belief.copy(), true_office)
         state.updates.append(update)
-        if state.fresh_updates is not None:
-            state.fresh_updates += 1
         state.event(now, "bayes_update", reading=colour, office=estimate.office,
                     probability=estimate.probability, true_office=true_office)
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
@@ -118,8 +116,8 @@ class BayesUpdate(MissionBehaviour):
         """Readings the delivery guard counts: all of them, or those since the last mismatch,
         and never any from before the robot was last lifted."""
         count = self.detector.consistent if self.detector is not None else len(self.state.updates)
-        fresh = self.state.fresh_updates
-        return count if fresh is None else min(count, fresh)
+        lifted_at = self.state.updates_at_lift
+        return count if lifted_at is None else min(count, len(self.state.updates) - lifted_at)
 
 
 class FinishDelivery(MissionBehaviour):

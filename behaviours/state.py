@@ -105,7 +105,7 @@ class MissionState:
     colour_fit: CalibrationFit | None = None  # calibrated colours: do readings still fit the calibration?
     line_seen: LineSighting | None = None  # refreshed by Perceive whenever a frame shows the line
     lifted: bool = False  # the IMU says the robot is off the floor (safety.lift)
-    fresh_updates: int | None = None  # Bayes updates since it was last put down (None: never lifted)
+    updates_at_lift: int | None = None  # len(updates) when it was last lifted (None: never lifted)
     search_moved: bool = False  # a line search drove along the loop since the last Bayes update
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new

@@ -182,7 +182,7 @@ class FaultInjector:
 
     def reset(self, seed: int | None = None) -> None:
         self.seed = self.seed if seed is None else int(seed)
-        self._kidnapped: list[str | bool] = [False] * len(self.spec.kidnaps)  # False, "lifted", "done"
+        self._kidnapped = ["waiting"] * len(self.spec.kidnaps)  # then "lifted", then "done"
         self._imu_rng = np.random.default_rng([self.seed, 7])
         self._passes = [0] * len(self.spec.missed_patches)
         self._near = [False] * len(self.spec.missed_patches)
@@ -258,7 +258,7 @@ class FaultInjector:
         for i, k in enumerate(self.spec.kidnaps):
             if self._kidnapped[i] == "done" or t < k.at_s:
                 continue
-            if not self._kidnapped[i]:
+            if self._kidnapped[i] == "waiting":
                 self._kidnapped[i] = "lifted"
                 drive.airborne = True
                 self.log.append((t, "lifted", f"for {k.lift_s:g} s, tilted {k.tilt_deg:g} deg"))
