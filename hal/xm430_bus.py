@@ -20,6 +20,7 @@ from missions.errors import DeviceError
 XM430_W210_MODEL = 1030
 MODEL_NAMES = {1030: "XM430-W210", 1060: "XL430-W250", 1020: "XM430-W350"}
 
+ADDR_FIRMWARE_VERSION = 6
 ADDR_DRIVE_MODE = 10
 ADDR_OPERATING_MODE = 11
 ADDR_VELOCITY_LIMIT = 44
@@ -32,6 +33,9 @@ ADDR_PRESENT_POSITION = 132
 ADDR_PRESENT_INPUT_VOLTAGE = 144
 
 VELOCITY_MODE = 1
+#: Drive Mode (reversed right wheel) and Bus Watchdog exist from firmware V38 (e-manual:
+#: control_table_drivemode, control_table_buswatchdog).
+MIN_FIRMWARE = 38
 DRIVE_REVERSE = 0x01
 BUS_WATCHDOG_UNIT_S = 0.02
 BUS_WATCHDOG_TRIPPED = -1
@@ -54,6 +58,14 @@ def describe_hardware_error(bits: int) -> str:
     return ", ".join(names) or "none"
 
 
+def firmware_problem(version: int) -> str | None:
+    """What is wrong with a motor's Firmware Version for this backend, or None."""
+    if version < MIN_FIRMWARE:
+        return (f"firmware V{version} is older than V{MIN_FIRMWARE}: it has no Drive Mode (10) or Bus Watchdog (98), "
+                "which reverse the right wheel and stop the motors when the host goes quiet")
+    return None
+
+
 def bus_watchdog_units(seconds: float) -> int:
     """Bus Watchdog register value (20 ms units, 1..127) for at least ``seconds``."""
     return max(1, min(127, math.ceil(round(seconds / BUS_WATCHDOG_UNIT_S, 6))))
@@ -74,7 +86,8 @@ class XM430Pair:
         return self.left_id, self.right_id
 
     def identify(self) -> dict[int, tuple[int, int]]:
-        """Ping both motors: {id: (model, firmware)}; raises DeviceError for a wrong model."""
+        """Ping both motors: {id: (model, firmware)}; raises DeviceError for a wrong model or a
+        firmware too old for Drive Mode and Bus Watchdog."""
         out = {}
         for device_id in self.ids:
             model, firmware = self.link.ping(device_id)
@@ -82,6 +95,10 @@ class XM430Pair:
                 name = MODEL_NAMES.get(model, f"model {model}")
                 raise DeviceError(f"motor ID {device_id} on {self.link.port} is an {name}, expected an XM430-W210 "
                                   f"(model {XM430_W210_MODEL}); check robot.wheel_ids")
+            problem = firmware_problem(firmware)
+            if problem:
+                raise DeviceError(f"motor ID {device_id} on {self.link.port}: {problem}; update it with "
+                                  "DYNAMIXEL Wizard 2.0 (Firmware Update)")
             out[device_id] = (model, firmware)
         return out
 
@@ -134,6 +151,10 @@ class XM430Pair:
             (position,) = struct.unpack_from("<i", data, ADDR_PRESENT_POSITION - ADDR_BUS_WATCHDOG)
             out[device_id] = WheelState(watchdog, goal, velocity, position)
         return out
+
+    def firmware_version(self, device_id: int) -> int:
+        """Firmware Version (6) of one motor."""
+        return self.link.read_int(device_id, ADDR_FIRMWARE_VERSION, 1, allow_alert=True)
 
     def hardware_error(self, device_id: int) -> int:
         return self.link.read_int(device_id, ADDR_HARDWARE_ERROR, 1, allow_alert=True)

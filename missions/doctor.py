@@ -15,7 +15,8 @@ from typing import Callable
 from hal.capture import Capture, libcamera_pipeline
 from hal.dynamixel.link import DynamixelLink
 from hal.opencr import OPENCR_ID, WAFFLE_MODELS, OpenCR
-from hal.xm430_bus import MODEL_NAMES, VELOCITY_MODE, XM430_W210_MODEL, XM430Pair, describe_hardware_error
+from hal.xm430_bus import (MODEL_NAMES, VELOCITY_MODE, XM430_W210_MODEL, XM430Pair, describe_hardware_error,
+                            firmware_problem)
 from missions.errors import CameraError, CommunicationError, DeviceError, MissionRunnerError
 from missions.loader import LoadedMission
 from missions.schema import RobotSpec
@@ -168,6 +169,7 @@ def _check_wheels(report: DoctorReport, link: DynamixelLink, robot: RobotSpec) -
         answered &= _step(report, f"{side} wheel", lambda i=device_id: _motor(wheels, i))
     if not answered:
         return
+    _step(report, "firmware", lambda: _firmware(wheels))
     _step(report, "battery", lambda: _battery(wheels.input_voltage(wheels.left_id), robot.min_battery_v))
     _step(report, "torque", lambda: _wheel_torque(wheels))
 
@@ -191,6 +193,17 @@ def _motor(wheels: XM430Pair, device_id: int) -> tuple[str, str, str]:
     if mode != VELOCITY_MODE:
         notes.append(f"operating mode {mode} (run-mission sets velocity mode)")
     return OK, "; ".join(notes), ""
+
+
+def _firmware(wheels: XM430Pair) -> tuple[str, str, str]:
+    """Firmware Version (6) of both motors: Drive Mode and Bus Watchdog need V38 or later."""
+    versions = {i: wheels.firmware_version(i) for i in wheels.ids}
+    detail = ", ".join(f"ID {i} V{v}" for i, v in versions.items())
+    problems = [f"ID {i}: {firmware_problem(v)}" for i, v in versions.items() if firmware_problem(v)]
+    if problems:
+        return (FAIL, "; ".join(problems),
+                "update the motors' firmware with DYNAMIXEL Wizard 2.0 (Firmware Update)")
+    return OK, f"{detail} (Drive Mode and Bus Watchdog need V38+)", ""
 
 
 def _wheel_torque(wheels: XM430Pair) -> tuple[str, str, str]:

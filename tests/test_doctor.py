@@ -102,6 +102,7 @@ def test_the_two_wheel_motors_are_checked_for_the_dynamixel_backend(capsys, fram
         left = line(lines, "ok", "left wheel")
         assert "ID 1: XM430-W210, firmware 46, velocity limit 330" in left
         assert "operating mode 3 (run-mission sets velocity mode)" in left
+        assert "ID 1 V46, ID 2 V46 (Drive Mode and Bus Watchdog need V38+)" in line(lines, "ok", "firmware")
         assert "12.00 V" in line(lines, "ok", "battery")
         assert "on both motors" in line(lines, "ok", "torque")
         assert not bus.left.torque and not bus.right.torque
@@ -109,6 +110,23 @@ def test_the_two_wheel_motors_are_checked_for_the_dynamixel_backend(capsys, fram
         code, lines = doctor(capsys, str(mission), "--port", bus.path, "--camera", str(frames))
         assert code == 1
         assert "latched hardware error: input voltage" in line(lines, "FAIL", "right wheel")
+
+def test_motor_firmware_older_than_v38_is_a_problem_with_a_fix(capsys, frames, tmp_path):
+    mission = mission_with_robot(tmp_path, backend="dynamixel")
+    with XM430PairEmulator(firmware=37) as bus:
+        code, lines = doctor(capsys, str(mission), "--port", bus.path, "--camera", str(frames))
+        assert code == 1, "\n".join(lines)
+        row = line(lines, "FAIL", "firmware")
+        assert "ID 1: firmware V37 is older than V38: it has no Drive Mode (10) or Bus Watchdog (98)" in row
+        assert "ID 2: firmware V37" in row
+        fix = lines[lines.index(row) + 1].strip()
+        assert fix == "fix: update the motors' firmware with DYNAMIXEL Wizard 2.0 (Firmware Update)"
+        assert "firmware 37" in line(lines, "ok", "left wheel")  # the motors themselves answer
+        assert lines[-1] == "1 problem to fix before a run"
+        bus.right.table[6] = 38  # the oldest that has both (the doctor goes by the version it reads)
+        code, lines = doctor(capsys, str(mission), "--port", bus.path, "--camera", str(frames))
+        row = line(lines, "FAIL", "firmware")
+        assert code == 1 and "ID 1: firmware V37" in row and "ID 2" not in row
 
 
 def test_a_simulator_mission_has_no_hardware_to_check(capsys, tmp_path):

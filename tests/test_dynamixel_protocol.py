@@ -196,14 +196,51 @@ def test_an_error_status_is_raised_at_once_without_retrying(opencr):
     assert len(opencr.packets()) == 1
 
 
-def test_the_opencr_rejects_instructions_its_firmware_does_not_support(opencr):
-    with DynamixelLink(opencr.path) as link:
-        for instruction, params in ((Instruction.REBOOT, b""), (Instruction.REG_WRITE, write_params(150, bytes(24)))):
-            (status,) = link.transact(200, instruction, params)
-            with pytest.raises(StatusError, match="instruction error"):
-                check_status(status, 200)
+def test_the_opencr_sends_nothing_for_an_instruction_its_firmware_does_not_support(opencr):
+    # Dynamixel2Arduino's Slave::processInst: the default case records NOT_SUPPORTED and sends nothing
+    with DynamixelLink(opencr.path, timeout_s=0.05, retries=0) as link:
+        for instruction, params in ((Instruction.REBOOT, b""), (Instruction.REG_WRITE, write_params(150, bytes(24))),
+                                    (Instruction.CLEAR, h("01 44 58 4C 22"))):
+            with pytest.raises(PacketTimeout, match="no status packet from ID 200"):
+                link.transact(200, instruction, params)
+        with pytest.raises(PacketTimeout):
+            link.sync_read(136, 8, [200])
+        assert link.ping(200) == (0x5000, 5)  # and it still talks
+    assert [p.instruction for p in opencr.packets()] == [0x08, 0x04, 0x10, 0x82, 0x01]
+
+
+def test_the_opencr_ignores_broadcast_even_a_ping(opencr):
+    with DynamixelLink(opencr.path, timeout_s=0.05, retries=0) as link:
+        for instruction, params in ((Instruction.PING, b""), (Instruction.READ, read_params(0, 2))):
+            with pytest.raises(PacketTimeout):
+                link.transact(0xFE, instruction, params, reply_ids=[200])
+        assert len(opencr.packets()) == 2
+
+
+def test_the_opencr_accepts_a_write_to_an_unregistered_address_and_changes_nothing(opencr):
+    before = bytes(opencr.table)
+    with DynamixelLink(opencr.path, retries=0) as link:
+        link.write(200, 180, b"\x01\x02\x03\x04")   # past the last item: no error, as the slave
+        link.write(200, 51, b"\x07" * 8)            # the gap between 50 and 59
+        link.write(200, 150, b"\x0a\x00")           # half of cmd_vel linear x: no item lies inside
+        assert link.read(200, 180, 4) == bytes(4)
         with pytest.raises(StatusError, match="access error"):
-            link.write_int(200, 2, 3, 4)  # model information is read-only
+            link.write_int(200, 2, 3, 4)  # model information: the firmware's write callback refuses it
+        assert link.read_int(200, 2, 4) == 2
+    assert opencr.table[180:184] == before[180:184] and opencr.table[51:59] == before[51:59]
+    assert opencr.table[150:154] == bytes(4) and opencr.commands == []
+
+
+def test_the_opencr_drops_a_packet_with_a_bad_crc_without_answering(opencr):
+    import serial
+
+    packet = encode_instruction(200, Instruction.PING)
+    with serial.Serial(opencr.path, 1_000_000, timeout=0.15) as port:
+        port.write(packet[:-1] + bytes([packet[-1] ^ 0xFF]))
+        assert port.read(64) == b""
+        port.write(packet)
+        assert decode(port.read(14)).params == h("00 50 05")
+    assert [p.crc_ok for p in opencr.packets()] == [False, True]
 
 
 def test_a_motor_with_a_hardware_fault_raises_an_alert_and_its_fault_can_still_be_read():

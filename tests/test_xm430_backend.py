@@ -161,3 +161,11 @@ def test_a_wrong_motor_model_is_named(frames, bus):
     with pytest.raises(DeviceError, match="motor ID 2 .* is an XL430-W250, expected an XM430-W210"):
         make(bus, frames).start()
     assert not bus.left.torque and not bus.right.torque
+
+
+def test_a_motor_firmware_without_drive_mode_and_bus_watchdog_is_refused(frames):
+    with XM430PairEmulator(firmware=37) as old:
+        with pytest.raises(DeviceError, match="motor ID 1 .* firmware V37 is older than V38: .*Bus Watchdog"):
+            make(old, frames).start()
+        assert not old.left.torque and not old.right.torque
+        assert [w for w in old.writes if w[2] in (10, 98)] == []  # refused before touching them

@@ -3,10 +3,18 @@
 Modelled on OpenCR ``turtlebot3_ros2`` and Dynamixel2Arduino's slave (see
 ../shared/reference/turtlebot3-hardware.md, section 1):
 
-- ID 200, model 0x5000, firmware 5; Ping, Read and Write only: any other instruction gets
-  an Instruction Error, and Read/Write to the broadcast ID get no answer;
-- a Write updates every registered item lying entirely inside it; writing a read-only
-  item is an Access Error; a Read returns registered items, zeros elsewhere;
+- ID 200, model 0x5000, firmware 5; Ping, Read and Write only. As Dynamixel2Arduino's
+  ``Slave`` (src/utility/slave.cpp @ 516205f): nothing sent to the broadcast ID is answered,
+  Ping included (``processInstPing``/``Read``/``Write`` refuse broadcast without a reply);
+  any other instruction gets no status packet at all (``processInst``'s default case only
+  records DXL_LIB_ERROR_NOT_SUPPORTED), so the host times out; a packet with a bad CRC is
+  dropped by the parser, unanswered;
+- a Write updates every registered item lying entirely inside it and answers error 0, also
+  when no registered item lies inside (an unregistered address: nothing changes). Only the
+  firmware's write callback refuses anything: model_information (2) is an Access Error.
+  Writes to the other items the host should not write (sensors, IDs) are answered error 0
+  and ignored here (the real slave stores them and the firmware refreshes its sensor items);
+- a Read returns registered items, zeros elsewhere;
 - writes to 150/170 set the goal (x 0.01, clamped to 0.2661 m/s and 1.854 rad/s);
 - every 20 ms: if the heartbeat byte (19) has not changed for 500 ms the goal is zeroed
   (and stays zero until the next command write); the goal becomes wheel speeds
@@ -29,7 +37,8 @@ from emulators.wire import BROADCAST, Received
 
 OPENCR_ID = 200
 PING, READ, WRITE = 0x01, 0x02, 0x03
-INSTRUCTION_ERROR, ACCESS_ERROR = 0x02, 0x07
+ACCESS_ERROR = 0x07
+MODEL_INFORMATION = 2
 HEARTBEAT_TIMEOUT_S = 0.5
 MAX_LINEAR, MAX_ANGULAR = 0.2661, 1.854
 VELOCITY_CONSTANT = 1263.632956882
@@ -82,6 +91,8 @@ class OpenCRState:
 class OpenCREmulator(PtyDevice):
     """The OpenCR; attributes below record what the host did."""
 
+    answers_bad_crc = False  # Dynamixel2Arduino's parser drops such a packet
+
     def __init__(self, *, battery_v: float = 12.1, model_information: int = 2, device_status: int = 0,
                  link_path: str | None = None) -> None:
         super().__init__(link_path=link_path)
@@ -124,19 +135,17 @@ class OpenCREmulator(PtyDevice):
         return [OPENCR_ID] if device_id in (OPENCR_ID, BROADCAST) else []
 
     def handle(self, packet: Received) -> list[tuple[int, int, bytes]]:
-        if packet.device_id not in (OPENCR_ID, BROADCAST):
-            return []
+        if packet.device_id != OPENCR_ID:
+            return []  # another ID, or broadcast: the slave answers broadcast for nothing, not even Ping
         if packet.instruction == PING:
             return [(OPENCR_ID, 0, self.table[0:2] + self.table[6:7])]
-        if packet.device_id == BROADCAST:
-            return []  # the slave rejects broadcast for everything but Ping
         if packet.instruction == READ:
             address, length = struct.unpack_from("<HH", packet.params)
             return [(OPENCR_ID, 0, self._read(address, length))]
         if packet.instruction == WRITE:
             address = struct.unpack_from("<H", packet.params)[0]
             return [(OPENCR_ID, self._write(address, packet.params[2:], packet.time), b"")]
-        return [(OPENCR_ID, INSTRUCTION_ERROR, b"")]
+        return []  # not supported: the slave sends no status packet
 
     def _inside(self, address: int, length: int) -> list[tuple[int, int, bool]]:
         return [(a, size, w) for a, (size, w) in self.items.items() if address <= a and a + size <= address + length]
@@ -149,8 +158,9 @@ class OpenCREmulator(PtyDevice):
 
     def _write(self, address: int, data: bytes, now: float) -> int:
         items = self._inside(address, len(data))
-        if not items or any(not writable for _, _, writable in items):
-            return ACCESS_ERROR
+        if any(a == MODEL_INFORMATION for a, _, _ in items):
+            return ACCESS_ERROR  # the firmware's write callback refuses it (and the slave restores the rest)
+        items = [item for item in items if item[2]]  # read-only items: answered 0, not changed here
         for a, size, _ in items:
             old = bytes(self.table[a: a + size])
             self.table[a: a + size] = data[a - address: a - address + size]

@@ -25,6 +25,10 @@ TICK_S = 0.02  # the firmware's control cycle
 class PtyDevice(abc.ABC):
     """Base class: subclasses answer packets in :meth:`handle` and run :meth:`cycle` every 20 ms."""
 
+    #: A packet with a bad CRC addressed to one device gets a CRC Error status (a DYNAMIXEL
+    #: motor); False: it is dropped unanswered (Dynamixel2Arduino's slave, the OpenCR).
+    answers_bad_crc = True
+
     def __init__(self, *, link_path: str | Path | None = None) -> None:
         self.link_path = Path(link_path) if link_path is not None else None
         self.received: list[Received] = []
@@ -138,7 +142,7 @@ class PtyDevice(abc.ABC):
             return []
         if not packet.crc_ok:
             ids = self.ids_for(packet.device_id)
-            return [status_packet(ids[0], 0x03)] if len(ids) == 1 else []
+            return [status_packet(ids[0], 0x03)] if len(ids) == 1 and self.answers_bad_crc else []
         answers = self.handle(packet)
         if not answers:
             return []

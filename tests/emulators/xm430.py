@@ -12,6 +12,10 @@ Error until 98 is written 0. After a trip is cleared this emulator resumes the o
 (the worst case; the e-manual does not say), so a host must zero the goal itself. A
 latched hardware error sets the Alert bit in every status packet and drops torque.
 
+Firmware Version (6) is 46 unless given. Drive Mode (10) and Bus Watchdog (98) exist from
+firmware V38 (e-manual, control_table_drivemode / control_table_buswatchdog): with an older
+firmware a write to them is an Access Error (an undefined address) and they read 0.
+
 The motors are mounted mirrored: the right shaft turns backwards when the robot drives
 forwards, which is why the right motor runs in reverse drive mode.
 """
@@ -45,6 +49,12 @@ _ITEMS = [
 ]
 EEPROM_END = 64
 GOALS = (100, 102, 104, 116)
+#: Items a firmware before V38 does not have: Drive Mode and Bus Watchdog.
+SINCE_V38 = (10, 98)
+
+
+def items_for(firmware: int) -> list[tuple[int, int, bool]]:
+    return [item for item in _ITEMS if firmware >= 38 or item[0] not in SINCE_V38]
 
 
 @dataclass
@@ -55,10 +65,12 @@ class Motor:
     shaft_rad: float = 0.0
     last_packet: float = field(default_factory=time.monotonic)
     tripped: bool = False
+    firmware: int = 46
 
     def __post_init__(self) -> None:
+        self.items = items_for(self.firmware)
         struct.pack_into("<H", self.table, 0, 1030)
-        self.table[6] = 46
+        self.table[6] = self.firmware
         self.table[7] = self.device_id
         self.table[8] = 3
         self.table[9] = 250
@@ -104,9 +116,9 @@ class Motor:
 class XM430PairEmulator(PtyDevice):
     """Left (ID 1) and right (ID 2) wheel motors."""
 
-    def __init__(self, *, ids: tuple[int, int] = (1, 2), link_path: str | None = None) -> None:
+    def __init__(self, *, ids: tuple[int, int] = (1, 2), firmware: int = 46, link_path: str | None = None) -> None:
         super().__init__(link_path=link_path)
-        self.motors = {ids[0]: Motor(ids[0], +1), ids[1]: Motor(ids[1], -1)}
+        self.motors = {ids[0]: Motor(ids[0], +1, firmware=firmware), ids[1]: Motor(ids[1], -1, firmware=firmware)}
         self.left, self.right = (self.motors[i] for i in ids)
         self._last_cycle = time.monotonic()
         #: every Goal Velocity write that reached a motor: (time, id, value, error)
@@ -182,7 +194,7 @@ class XM430PairEmulator(PtyDevice):
 
     def _check_write(self, motor: Motor, address: int, data: bytes) -> int:
         end = address + len(data)
-        touched = [(a, s, w) for a, s, w in _ITEMS if a < end and address < a + s]
+        touched = [(a, s, w) for a, s, w in motor.items if a < end and address < a + s]
         if not touched or any(not w for _, _, w in touched):
             return ACCESS_ERROR
         if address < EEPROM_END and motor.torque and any(a < EEPROM_END for a, _, _ in touched):
