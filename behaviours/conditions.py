@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from behaviours.base import Condition
-from missions.schema import StopWhen
+from behaviours.config import StopWhen
 
 
 class CameraStale(Condition):

@@ -14,7 +14,7 @@ import math
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
-from missions.schema import LiftDetection
+from behaviours.config import LiftDetection
 from perception.lift import LiftDetector, LiftLimits
 
 Status = py_trees.common.Status

@@ -8,11 +8,11 @@ from typing import Any
 import py_trees
 
 from behaviours.base import MissionBehaviour
+from behaviours.config import DoubleCheck as DoubleCheckSpec
 from behaviours.state import DeliveryRecord, PatchUpdate
 from localization.bayes import CONTROLS
+from localization.config import Localization
 from localization.mismatch import MismatchDetector
-from missions.schema import DoubleCheck as DoubleCheckSpec
-from missions.schema import Localization
 from perception.colour import NOTHING
 
 Status = py_trees.common.Status

@@ -11,9 +11,9 @@ import math
 import py_trees
 
 from behaviours.base import MissionBehaviour
+from behaviours.config import Crossing, LineFollowing
 from behaviours.state import LineSighting
 from hal.base import Odometry
-from missions.schema import Crossing, LineFollowing
 
 Status = py_trees.common.Status
 

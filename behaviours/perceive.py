@@ -6,17 +6,23 @@ import numpy as np
 import py_trees
 
 from behaviours.base import MissionBehaviour
+from behaviours.config import Safety
 from behaviours.state import LineSighting
 from hal.base import Frame
-from missions.schema import ColourReading, LineDetector, Safety
-from perception.colour import NOTHING, make_classifier, read_colour
+from perception.classifiers import make_classifier
+from perception.colour import NOTHING, read_colour
+from perception.config import ColourReading, LineDetector
+from perception.calibrated import CalibratedClassifier
 from perception.frame_health import garbled_rows, same_image, signature
+from perception.normalise import Background
+from perception.patches import PatchDetector, PatchReading
 from perception.line import detect_line
-
 
 #: A frame counts as frozen from the second identical repeat on: one repeat can be chance
 #: (a static scene and sensor noise that happens to match), two in a row is a stuck camera.
 FROZEN_REPEATS = 2
+#: Floor and tape tracking rate of the patch detector's own tracker (classifiers without one).
+OWN_TRACKING_RATE = 0.05
 
 
 class Perceive(MissionBehaviour):
@@ -29,6 +35,8 @@ class Perceive(MissionBehaviour):
         self.colour_cfg = colour
         self.classifier_spec = classifier_spec
         self.classifier = make_classifier(classifier_spec)  # pure; its floor tracker is per run
+        self.patches, self._own_background = self._patch_detector()
+        self.patch: PatchReading | None = None  # the detector's verdict on the newest frame
         self.safety = safety  # which unusable frames (frozen, corrupted) to ignore
         self._last_seq = -1
         self._accepted: Frame | None = None  # the newest frame that passed the checks
@@ -42,6 +50,8 @@ class Perceive(MissionBehaviour):
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
         self.classifier = make_classifier(self.classifier_spec)
+        self.patches, self._own_background = self._patch_detector()
+        self.patch = None
         self.state.colour_fit = self.classifier.fit  # None unless the colours are calibrated
         self._last_seq = -1
         self._accepted = None
@@ -72,26 +82,44 @@ class Perceive(MissionBehaviour):
             state.line_seen = LineSighting(frame.stamp, self.hal.odometry(), state.line.position_px, image.shape[1])
             state.line_lost_crossing = False
         rgb = read_colour(image, self.colour_cfg)
-        detail = self.classifier.classify_detail(rgb)
+        self.patch = seen = self.patches.observe(image)  # patch or not: the colour-agnostic detector
+        if isinstance(self.classifier, CalibratedClassifier):
+            detail = self.classifier.classify_detail(rgb, on_patch=seen.patch)
+        else:
+            detail = self.classifier.classify_detail(rgb)
+        colour = detail.colour if seen.patch else NOTHING  # the classifier only names the patch's colour
         state.reading_rgb = rgb
-        state.colour = detail.colour
+        state.colour = colour
         state.colour_distance = detail.distance
-        if detail.colour == NOTHING and state.line.found and not state.tracker.on_patch:
+        if not seen.in_view and state.line.found and not state.tracker.on_patch:
             self.classifier.adapt(image, self.colour_cfg, self.line_cfg, state.line)  # follow the light
+            if self._own_background is not None:
+                self._own_background.observe(image, self.colour_cfg, self.line_cfg, state.line)
+            self.patches.learn_floor()
+        elif self._own_background is not None:
+            self._own_background.interrupt()
         if state.pending is not None or state.searching or state.lifted:
             # mid-delivery the camera swings off the patch and back; a line search may back onto one;
             # a lifted camera sees whatever it is carried past
             return py_trees.common.Status.SUCCESS
         if state.colour_fit is not None:
-            state.colour_fit.observe(detail, frame.stamp)  # do readings still fit the calibration?
+            state.colour_fit.observe(detail, frame.stamp, patch=seen.patch)  # do readings still fit the calibration?
         was_on = state.tracker.on_patch
-        state.tracker.observe(detail.colour)
+        state.tracker.observe(colour)
         if state.tracker.on_patch and not was_on:
-            state.event(now, "patch_detected", colour=detail.colour, episode=state.tracker.episode)
+            state.event(now, "patch_detected", colour=colour, episode=state.tracker.episode)
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
-        self.feedback_message = f"line={state.line.position_px} colour={detail.colour}"
+        self.feedback_message = f"line={state.line.position_px} colour={colour}"
         return py_trees.common.Status.SUCCESS
+
+    def _patch_detector(self) -> tuple[PatchDetector, Background | None]:
+        """The detector over the calibrated classifier's floor and tape, else over its own tracker."""
+        background = getattr(self.classifier, "background", None)
+        own = None
+        if not isinstance(background, Background):
+            own = background = Background(np.full(3, np.nan), np.full(3, np.nan), OWN_TRACKING_RATE)
+        return PatchDetector(background, self.colour_cfg.band), own
 
     def _usable(self, frame: Frame, now: float) -> bool:
         """False for a frame the safety settings reject: garbled, or a repeat of the last one."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import py_trees
 
 from behaviours.base import MissionBehaviour
-from missions.schema import ColourReading, LineDetector
+from perception.config import ColourReading, LineDetector
 from perception.lap import LapReader
 
 

@@ -24,8 +24,8 @@ import math
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
+from behaviours.config import LineSearch
 from behaviours.motion import wrap_angle
-from missions.schema import LineSearch
 
 Status = py_trees.common.Status
 

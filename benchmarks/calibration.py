@@ -32,8 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hal.sim.backend import SimBackend  # noqa: E402
-from hal.sim.worlds import build_world  # noqa: E402
-from missions import calibrate as cal  # noqa: E402
+from missions.backends import open_backend  # noqa: E402
+from missions.commands import calibrate as cal  # noqa: E402
 from missions.compiler import compile_mission  # noqa: E402
 from missions.loader import LoadedMission, load_mission_text  # noqa: E402
 from missions.runner import run_mission  # noqa: E402
@@ -90,8 +90,7 @@ def variant(world: str, lighting: dict[str, Any], colours: str, calibration: Pat
 
 
 def backend(mission: LoadedMission, seed: int) -> SimBackend:
-    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
-    return SimBackend(world, mission.spec.sim, seed=seed)
+    return open_backend(mission, name="sim", seed=seed)
 
 
 def calibrate(world: str, preset: str, seed: int, out: Path) -> dict[str, Any]:

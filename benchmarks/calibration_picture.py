@@ -22,7 +22,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from calibration import backend, variant  # noqa: E402
-from missions import calibrate as cal  # noqa: E402
+
+from missions.commands import calibrate as cal  # noqa: E402
 from perception.calibration import calibrate_lap, normalised_readings  # noqa: E402
 from perception.normalise import denormalise  # noqa: E402
 

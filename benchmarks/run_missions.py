@@ -24,8 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from hal.sim.backend import SimBackend  # noqa: E402
-from hal.sim.worlds import build_world  # noqa: E402
+from missions.backends import open_backend  # noqa: E402
 from missions.compiler import compile_mission  # noqa: E402
 from missions.loader import load_mission  # noqa: E402
 from missions.runner import run_mission  # noqa: E402
@@ -45,8 +44,8 @@ def seeds_from(text: str) -> list[int]:
 
 def run_one(path: str, seed: int, log_dir: Path | None = None) -> dict:
     mission = load_mission(ROOT / path)
-    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
-    hal = SimBackend(world, mission.spec.sim, seed=seed)
+    hal = open_backend(mission, name="sim", seed=seed)
+    world = hal.world
     compiled = compile_mission(mission)
     if log_dir is None:
         result = run_mission(compiled, hal)

@@ -17,8 +17,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hal.sim.backend import SimBackend  # noqa: E402
+from hal.sim.config import Lighting, LightingStep, SimCamera
 from hal.sim.world import World  # noqa: E402
-from missions.schema import Lighting, LightingStep, SimCamera, SimSpec  # noqa: E402
+from missions.schema import SimSpec  # noqa: E402
 
 FLOOR, LINE = (200, 200, 200), (30, 30, 30)
 

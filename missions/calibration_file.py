@@ -18,10 +18,19 @@ import yaml
 from pydantic import Field
 
 from missions.errors import MissionError
-from missions.schema import RGB, CalibratedColours, Mission, NonNegative, Positive, Probability, Strict
+from missions.schema import Mission
 from missions.yaml_positions import PositionIndex, load_with_positions
 from perception.calibrated import ClassModel, ColourModel
 from perception.calibration import Calibration
+from perception.classifiers import ClassifierSpec, LoadedCalibration
+from perception.config import (
+    RGB,
+    CalibratedColours,
+    NonNegative,
+    Positive,
+    Probability,
+    Strict,
+)
 
 FORMAT = 1
 NOTHING = "nothing"
@@ -138,9 +147,10 @@ def _check(cal: CalibrationFile, positions: PositionIndex) -> None:
 
 
 def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Path, *,
-                       required: bool = True) -> Mission:
-    """The mission with its calibration loaded into ``colours`` and, if it asks for it, its
-    measurement model taken from the calibration.
+                       required: bool = True) -> tuple[Mission, ClassifierSpec]:
+    """The mission (its measurement model taken from the calibration if it asks for it) and
+    the colour classifier's settings: ``colours`` itself, or for ``calibrated`` the settings
+    with the calibration file read (:class:`LoadedCalibration`).
 
     With ``required=False`` (only `mission calibrate`, which is about to write the file) a
     missing or unreadable file is allowed: the map's colours stand in for the classes.
@@ -152,12 +162,10 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
             raise MissionError("'calibration' needs colours.method: calibrated (the table comes from its file)",
                                where=positions.where(("localization", "measurement_model")),
                                field="localization.measurement_model")
-        return spec
+        return spec, colours
     path = mission_path.parent / colours.file
     where = positions.where(("colours", "file"))
     offices = [o if isinstance(o, str) else o.colour for o in spec.map.offices]
-    attached = colours.model_copy()
-    attached._path = str(path)
     cal = None
     if path.is_file():
         try:
@@ -172,19 +180,18 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
             raise MissionError(f"the calibration {path} has no model for {', '.join(missing)} (it has "
                                f"{', '.join(cal.classes)}); re-run `mission calibrate` for this map",
                                where=where, field="colours.file")
-        attached._model = cal.to_model()
+        loaded = LoadedCalibration(colours, cal.to_model(), str(path))
         table = cal.measurement_model
     elif required:
         raise MissionError(f"no calibration file {path}; make it with `mission calibrate {mission_path} --sim` "
                            "(or on the robot, without --sim)", where=where, field="colours.file")
     else:
-        attached._model = _pending(offices)
+        loaded = LoadedCalibration(colours, _pending(offices), str(path))
         names = list(dict.fromkeys(offices))
         table = {c: {z: 1.0 / (len(names) + 1) for z in [*names, NOTHING]} for c in names}
-    update: dict[str, Any] = {"colours": attached}
     if wants_table:
-        update["localization"] = spec.localization.model_copy(update={"measurement_model": table})
-    return spec.model_copy(update=update)
+        spec = spec.model_copy(update={"localization": spec.localization.model_copy(update={"measurement_model": table})})
+    return spec, loaded
 
 
 def _pending(offices: list[str]) -> ColourModel:

@@ -6,11 +6,13 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hal.sim.config import GeneratedWorld
 from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
-from missions.loader import LoadedMission
-from missions.schema import GeneratedWorld, Mission, NearestColours, Office
+from missions.loaded import LoadedMission
+from missions.schema import Mission, Office
 from missions.yaml_positions import PositionIndex
+from perception.config import NearestColours
 
 NOTHING = "nothing"
 TOLERANCE = 1e-6
@@ -22,8 +24,8 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     def fail(message: str, *field: Any) -> MissionError:
         return MissionError(message, where=positions.where(tuple(field)), field=".".join(str(f) for f in field))
 
-    spec = attach_calibration(spec, positions, path, required=calibration_required)
-    known = list(spec.colours.classes)
+    spec, colour_spec = attach_calibration(spec, positions, path, required=calibration_required)
+    known = list(colour_spec.classes)
     if NOTHING in known:
         raise fail(f"'{NOTHING}' is reserved for 'no patch'; rename the class", "colours", "classes")
     if isinstance(spec.colours, NearestColours):
@@ -68,7 +70,7 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     _check_palette(spec, set(colours), fail)
     _check_world_size(spec, fail)
     _check_faults(spec, len(colours), fail)
-    return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start)
+    return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec)
 
 
 MAX_FLOOR_PX = 16_000_000  # a generated floor is built in float32 with a few full-size helpers: ~1 GB here

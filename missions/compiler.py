@@ -18,21 +18,16 @@ holds runs, so the guard and the stop condition always take priority::
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import py_trees
 
-from behaviours.conditions import CameraStale, DeliveryPending, MissionDone, NewPatch, OnPatch
-from behaviours.localize import BayesUpdate, DoubleCheck, FinishDelivery
-from behaviours.motion import CrossPatch, DriveFor, FollowLine, Halt, OdometryTurn, TimedTurn
-from behaviours.lifted import Lifted, WhileLifted
-from behaviours.perceive import Perceive
-from behaviours.search import LineLost, SearchLine
+from behaviours.registry import BuildContext, build
 from behaviours.state import MissionState, PatchTracker
 from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
-from missions.loader import LoadedMission
+from missions.loaded import LoadedMission
 
 Status = py_trees.common.Status
 
@@ -70,65 +65,73 @@ def _seq(name: str, children: list[py_trees.behaviour.Behaviour], memory: bool) 
     return py_trees.composites.Sequence(name=name, memory=memory, children=children)
 
 
+def build_context(mission: LoadedMission) -> BuildContext:
+    """What the registry configures nodes from: this mission's sections and colour classifier."""
+    return BuildContext(mission.spec, mission.colour_spec, mission.n_offices)
+
+
+def node(mission: LoadedMission, type_name: str, name: str, **params: Any) -> py_trees.behaviour.Behaviour:
+    """One node of a registered type, configured from the mission (``params`` override)."""
+    return build(type_name, name, build_context(mission), params or None)
+
+
 def delivery_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
     d = mission.spec.delivery
-    angle = math.radians(d.turn_deg)
     steps: list[py_trees.behaviour.Behaviour] = []
     if d.approach_s > 0:
-        steps.append(DriveFor("Approach office", d.approach_speed, d.approach_s))
-    if d.turn_control == "odometry":
-        steps.append(OdometryTurn("Turn to office", angle, d.angular_speed))
-    else:
-        steps.append(TimedTurn("Turn to office", angle, d.angular_speed))
-    steps.append(DriveFor("Hand over mail", 0.0, d.pause_s))
-    if d.turn_control == "odometry":
-        steps.append(OdometryTurn("Turn back", 0.0, d.angular_speed))
-    else:
-        steps.append(TimedTurn("Turn back", -angle, d.angular_speed))
+        steps.append(node(mission, "DriveFor", "Approach office", speed=d.approach_speed, s=d.approach_s))
+    turn = "OdometryTurn" if d.turn_control == "odometry" else "TimedTurn"
+    steps.append(node(mission, turn, "Turn to office", deg=d.turn_deg, rate=d.angular_speed))
+    steps.append(node(mission, "DriveFor", "Hand over mail", speed=0.0, s=d.pause_s))
+    back = 0.0 if d.turn_control == "odometry" else -d.turn_deg  # odometry: back to the start heading
+    steps.append(node(mission, turn, "Turn back", deg=back, rate=d.angular_speed))
     if d.depart_s > 0:
-        steps.append(DriveFor("Depart", d.depart_speed, d.depart_s))
-    steps.append(FinishDelivery("Mark delivered"))
-    return _seq("Deliver", [DeliveryPending("Delivery pending?"), *steps], memory=True)
+        steps.append(node(mission, "DriveFor", "Depart", speed=d.depart_speed, s=d.depart_s))
+    steps.append(node(mission, "FinishDelivery", "Mark delivered"))
+    return _seq("Deliver", [node(mission, "DeliveryPending", "Delivery pending?"), *steps], memory=True)
 
 
 def search_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
     """With ``line_following.lost_line.search``: after timeout_s without the line, search for it."""
-    lost = mission.spec.line_following.lost_line
-    if lost.search is None:
+    if mission.spec.line_following.lost_line.search is None:
         return []
-    return [_seq("Search line", [LineLost("Line lost?", lost.timeout_s), SearchLine("Search", lost.search)],
+    return [_seq("Search line", [node(mission, "LineLost", "Line lost?"), node(mission, "SearchLine", "Search")],
                  memory=True)]
 
 
 def lift_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
     """With ``safety.lift``: while the robot is off the floor, wheels at zero; its belief is void."""
-    lift = mission.spec.safety.lift
-    if lift is None:
+    if mission.spec.safety.lift is None:
         return []
-    return [_seq("Lift guard", [Lifted("Lifted?", lift), WhileLifted("Wait to be put down")], memory=False)]
+    return [_seq("Lift guard", [node(mission, "Lifted", "Lifted?"), node(mission, "WhileLifted", "Wait to be put down")],
+                 memory=False)]
+
+
+def stale_camera_guard(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
+    return _seq("Stale camera guard", [node(mission, "CameraStale", "Camera stale?"),
+                                       node(mission, "Halt", "Wait for camera")], memory=False)
+
+
+def cross_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
+    return _seq("Cross patch", [node(mission, "OnPatch", "On patch?"), node(mission, "CrossPatch", "Drive across")],
+                memory=True)
 
 
 def compile_mission(mission: LoadedMission) -> CompiledMission:
     spec = mission.spec
-    perceive = Perceive("Perceive", spec.perception.line, spec.perception.colour, spec.colours, safety=spec.safety)
-    guard = _seq("Stale camera guard", [
-        CameraStale("Camera stale?", spec.safety.stale_frame_s),
-        Halt("Wait for camera"),
-    ], memory=False)
-    finish = _seq("Finish", [MissionDone("Mission done?", spec.stop_when), Halt("Stop", Status.SUCCESS)], memory=False)
+    finish = _seq("Finish", [node(mission, "MissionDone", "Mission done?"), node(mission, "Halt", "Stop", status="success")],
+                  memory=False)
     read_patch = _seq("Read patch", [
-        NewPatch("New patch?"),
-        DoubleCheck("Double-check colour", spec.double_check),
-        BayesUpdate("Bayes update", spec.localization),
+        node(mission, "NewPatch", "New patch?"),
+        node(mission, "DoubleCheck", "Double-check colour"),
+        node(mission, "BayesUpdate", "Bayes update"),
     ], memory=True)
-    cross = _seq("Cross patch", [OnPatch("On patch?"), CrossPatch("Drive across", spec.crossing)], memory=True)
-    follow = FollowLine("Follow line", spec.line_following)
     behave = py_trees.composites.Selector(
         name="Behave", memory=False,
-        children=[*lift_branch(mission), guard, finish, delivery_branch(mission), read_patch, cross,
-                  *search_branch(mission), follow]
+        children=[*lift_branch(mission), stale_camera_guard(mission), finish, delivery_branch(mission), read_patch,
+                  cross_branch(mission), *search_branch(mission), node(mission, "FollowLine", "Follow line")]
     )
-    root = _seq(spec.name or "Mission", [perceive, behave], memory=False)
+    root = _seq(spec.name or "Mission", [node(mission, "Perceive", "Perceive"), behave], memory=False)
     return CompiledMission(mission, root)
 
 

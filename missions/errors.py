@@ -7,14 +7,28 @@ for these.
 
 from __future__ import annotations
 
+from hal.errors import (
+    BackendError,
+    BackendNotAvailable,
+    CameraError,
+    CommunicationError,
+    ConfigError,
+    DeviceError,
+    one_line,
+)
+
+__all__ = ["BackendError", "BackendNotAvailable", "CameraError", "CommunicationError", "ConfigError", "DeviceError",
+           "HANDLED", "MissionRunnerError", "MissionError", "UsageError", "RunLogError", "MissingExtra",
+           "CalibrationError"]
+
 
 class MissionRunnerError(Exception):
-    """Root of every error this product raises on purpose."""
+    """Root of the mission layer's errors; with the backends' (hal.errors) they are every error raised on purpose (HANDLED)."""
 
     exit_code = 1
 
     def __str__(self) -> str:
-        return _one_line(super().__str__())  # a path or key with a newline in it must not split the line
+        return one_line(super().__str__())  # a path or key with a newline in it must not split the line
 
 
 class MissionError(MissionRunnerError, ValueError):
@@ -34,37 +48,11 @@ class MissionError(MissionRunnerError, ValueError):
         super().__init__(f"{prefix}{at}{message}")
 
 
-def _one_line(text: str) -> str:
-    """Control characters (a key or value with a newline in it) escaped, so the error stays one line."""
-    if text.isprintable():
-        return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-
 
 class UsageError(MissionRunnerError):
     """Bad command-line usage: exit code 2."""
 
     exit_code = 2
-
-
-class BackendError(MissionRunnerError):
-    """A backend could not be started or failed while running: exit code 1."""
-
-
-class BackendNotAvailable(BackendError, LookupError):
-    """The mission names a backend this installation cannot provide."""
-
-
-class CommunicationError(BackendError, IOError):
-    """The link to a device failed: no answer, a corrupt answer, or the port went away."""
-
-
-class DeviceError(BackendError):
-    """A device answered but refused an instruction, or reports a fault or an unsafe state."""
-
-
-class CameraError(BackendError):
-    """The camera could not be opened, or stopped delivering frames."""
 
 
 class RunLogError(MissionRunnerError):
@@ -79,3 +67,7 @@ class MissingExtra(MissionRunnerError):
 
 class CalibrationError(MissionRunnerError):
     """`mission calibrate` could not learn the colours: the lap failed, or it does not match the map (exit 1)."""
+
+
+#: Every error raised on purpose, by this layer or a lower one: one clear line and its exit code.
+HANDLED: tuple[type[Exception], ...] = (MissionRunnerError, BackendError, ConfigError)

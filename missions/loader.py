@@ -9,40 +9,17 @@ from __future__ import annotations
 
 import difflib
 import typing
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pydantic
 from pydantic import BaseModel
 
+from missions.checks import resolve
 from missions.errors import MissionError
+from missions.loaded import LoadedMission
 from missions.schema import Mission
 from missions.yaml_positions import PositionIndex, load_with_positions
-
-
-@dataclass(frozen=True)
-class LoadedMission:
-    """A mission with its map resolved to indices, plus where it came from."""
-
-    spec: Mission
-    path: Path
-    positions: PositionIndex
-    colours: tuple[str, ...]  # colour of each office, in driving order
-    labels: tuple[str, ...]  # label of each office (its index when unlabelled)
-    targets: tuple[int, ...]  # office indices to deliver to
-    start_before: int
-
-    @property
-    def n_offices(self) -> int:
-        return len(self.colours)
-
-    @property
-    def base_dir(self) -> Path:
-        return self.path.parent
-
-    def where(self, *field: Any) -> str:
-        return self.positions.where(tuple(field))
 
 
 def load_mission(path: str | Path, *, calibration_required: bool = True) -> LoadedMission:
@@ -75,8 +52,6 @@ def load_mission_text(
         spec = Mission.model_validate(data)
     except pydantic.ValidationError as exc:
         raise _first_error(exc, data, positions) from None
-    from missions.checks import resolve  # local: checks imports LoadedMission
-
     return resolve(spec, positions, base_path or Path(file), calibration_required=calibration_required)
 
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from missions.schema import ColourReading, LineDetector
 from perception.colour import NOTHING, Classification
+from perception.config import ColourReading, LineDetector
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
 from perception.normalise import GREY_RANGE, MIN_SPAN, Background, presence
@@ -106,26 +106,39 @@ class ColourDecider:
     def own_distance(self, y: np.ndarray, i: int) -> float:
         return float(np.linalg.norm(self._whiten[i] @ (np.asarray(y, dtype=np.float64) - self._means[i])))
 
-    def alternative(self, y: np.ndarray, k: int) -> float:
-        """In class k's metric: the distance to the nearest explanation without k."""
+    def alternative(self, y: np.ndarray, k: int, *, on_patch: bool = False) -> float:
+        """In class k's metric: the distance to the nearest explanation without k.
+
+        ``on_patch``: the patch detector saw a patch, so grey brighter than the floor or darker
+        than the tape is no explanation (a pale near-grey patch); floor-tape mixtures still are.
+        """
         w = self._whiten[k] @ y
-        best = _segment_distance(w, self._w_dark[k], self._w_bright[k])
+        if on_patch:
+            best = _segment_distance(w, self._zero, self._w_floor[k])
+        else:
+            best = _segment_distance(w, self._w_dark[k], self._w_bright[k])
         for q in range(len(self.names)):
             if q != k:
                 best = min(best, _triangle_distance(w, self._w_means[k, q], self._w_floor[k], self._zero))
         return best
 
-    def decide(self, y: np.ndarray) -> CalibratedClassification:
+    def decide(self, y: np.ndarray, *, on_patch: bool | None = None) -> CalibratedClassification:
+        """The colour of normalised reading ``y``. ``on_patch``: the patch detector's verdict
+        (False: nothing, whatever the reading; None: no detector, judge by the reading alone)."""
         y = np.asarray(y, dtype=np.float64)
         own = self.own_distances(y)
         patchiness = presence(y)
+        if on_patch is False:
+            nearest = int(np.argmin(own))
+            return CalibratedClassification(NOTHING, float(own[nearest]), float("nan"), self.names[nearest],
+                                            patchiness, float(own[nearest]), False)
         nearest = int(np.argmin(own))
         fit = float(own[nearest])
         alt = float("nan")
         for k in np.argsort(own):
             if own[k] > self.gate:
                 break
-            alt = self.alternative(y, int(k))
+            alt = self.alternative(y, int(k), on_patch=bool(on_patch))
             if alt - own[k] >= self.margin:
                 return CalibratedClassification(self.names[k], float(own[k]), alt, self.names[k], patchiness,
                                                 fit, True)
@@ -147,15 +160,16 @@ class CalibratedClassifier:
         self.last: CalibratedClassification | None = None
         self._unadapted = False  # classified since the last adapt() without adapting
 
-    def classify_detail(self, rgb: np.ndarray) -> CalibratedClassification:
+    def classify_detail(self, rgb: np.ndarray, *, on_patch: bool | None = None) -> CalibratedClassification:
+        """``on_patch``: the patch detector's verdict (:mod:`perception.patches`), None without one."""
         if self._unadapted:
             self.background.interrupt()  # the previous frame was not background
         self._unadapted = True
-        self.last = self.decider.decide(self.background.normalise(rgb))
+        self.last = self.decider.decide(self.background.normalise(rgb), on_patch=on_patch)
         return self.last
 
-    def classify(self, rgb: np.ndarray) -> str:
-        return self.classify_detail(rgb).colour
+    def classify(self, rgb: np.ndarray, *, on_patch: bool | None = None) -> str:
+        return self.classify_detail(rgb, on_patch=on_patch).colour
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor and tape colours."""

@@ -23,9 +23,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from perception.calibrated import CalibratedClassification, ClassModel, ColourDecider, ColourModel
+from perception.calibrated import (
+    CalibratedClassification,
+    ClassModel,
+    ColourDecider,
+    ColourModel,
+)
 from perception.colour import NOTHING
-from perception.normalise import PRESENCE_THRESHOLD, normalise, presence
+from perception.normalise import MIN_SPAN, PRESENCE_THRESHOLD, normalise, presence
 
 #: Added to every class's standard deviation (normalised units): runs meet light and wear
 #: one lap does not show (5% of the floor-to-tape contrast, about 5 RGB units in the lab).
@@ -61,6 +66,7 @@ class LapFrame:
     floor: np.ndarray
     line: np.ndarray
     true_office: int | None = None  # the simulator's ground truth, when there is one
+    patch: bool | None = None  # the patch detector's verdict (None: judge by the reading's presence)
 
 
 @dataclass
@@ -110,9 +116,15 @@ def normalised_readings(frames: Sequence[LapFrame]) -> np.ndarray:
     return np.array([normalise(f.rgb, f.floor, f.line) for f in frames]).reshape(-1, 3)
 
 
-def find_episodes(y: np.ndarray, times: Sequence[float]) -> list[Episode]:
-    """Runs of patch-like readings (specks dropped, short dropouts bridged)."""
+def find_episodes(y: np.ndarray, times: Sequence[float], detected: Sequence[bool | None] | None = None) -> list[Episode]:
+    """Runs of patch-like readings (specks dropped, short dropouts bridged).
+
+    ``detected``: the patch detector's verdict per frame (:mod:`perception.patches`); where it
+    is None, a reading far from floor and tape is patch-like.
+    """
     patchy = np.asarray(presence(y)) >= PRESENCE_THRESHOLD
+    if detected is not None:
+        patchy = np.array([p if d is None else bool(d) for p, d in zip(patchy, detected)], dtype=bool)
     runs: list[list[int]] = []
     for i in np.flatnonzero(patchy):
         if runs and i - runs[-1][1] <= MAX_GAP_FRAMES + 1:
@@ -129,56 +141,197 @@ def find_episodes(y: np.ndarray, times: Sequence[float]) -> list[Episode]:
     return episodes
 
 
-def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int) -> tuple[int, list[str]]:
+def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int, *,
+                   tape_ratio: np.ndarray | None = None) -> tuple[int, list[str]]:
     """Give each episode its office and colour from the map; returns (first office, notes).
 
-    The map is shifted cyclically over the episodes; the shift kept is the one whose colour
-    names fit the patches' hues best (where the names are common colour words) and then
-    groups equal colours tightest. Raises :class:`LapMismatch` naming the patches that do
-    not fit: one that looks unlike the other patches given its colour, or unlike its name.
+    By structure first: the patches of a lap come in map order, so each cyclic shift of the
+    map says which patches are the same colour; the shift kept is the one whose grouping is
+    tightest (:func:`structure_fits`). Colour names only break ties between shifts that group
+    the patches equally well (a map whose colours are all different groups every shift the
+    same way): then the shift whose names fit the patches' hues best wins, and when the hues
+    cannot tell either, map.start_before does, with a note naming the patches that would tell
+    the assignments apart. So a lap whose structure fits the map is accepted even when a
+    camera's white balance makes its "blue" look purple (noted, not refused).
+
+    ``tape_ratio`` (tape / (floor - tape) per channel, the lap's) lets the grouping discount
+    a patch's overall brightness (flicker beating with the frame rate, exposure): patches are
+    compared by :func:`grouping_features`.
+
+    Raises :class:`LapMismatch` naming the patches that do not fit: one that looks unlike the
+    other patches given its colour; when only names could choose the shift, one whose hue is
+    plainly another of the map's colours; or a tie the names cannot break and start_before
+    does not settle.
     """
     n, m = len(offices), len(episodes)
     if m < n:
         raise LapMismatch([f"saw {m} patches on the lap but the map has {n} offices; expected at least one full lap "
                            "(is a patch too faint, or did the lap end early?)"])
-    colours = np.array([e.colour for e in episodes])
-    scores = []
-    for offset in range(n):
-        labels = [offices[(offset + j) % n] for j in range(m)]
-        wrong_hues = sum(_hue_mismatch(colours[j], labels[j]) is not None for j in range(m))
-        scores.append((wrong_hues, round(_scatter(colours, labels), 9)))
-    best = min(scores)
-    tied = [o for o, sc in enumerate(scores) if sc == best]
-    offset = start_before if start_before in tied else tied[0]
-    labels = [offices[(offset + j) % n] for j in range(m)]
-    problems = []
+    seen = np.array([e.colour for e in episodes])
+    colours = seen if tape_ratio is None else grouping_features(seen, tape_ratio)
     names = list(dict.fromkeys(offices))
+    fits = structure_fits(colours, offices)
+    # a shift fits when every patch is nearer its own colour's other patches than any other colour's
+    misfits = [len(_misfits(colours, _labels(offices, o, m), names)) for o in range(n)]
+    fewest = min(misfits)
+    if fewest == 0:
+        best = min(fits[o] for o in range(n) if misfits[o] == 0)
+        tied = [o for o in range(n) if misfits[o] == 0 and fits[o] <= best * (1.0 + TIE_RATIO) + TIE_SCATTER]
+    else:  # no shift fits: structure cannot choose, the names then say which patches are wrong
+        tied = list(range(n))
+    notes: list[str] = []
+    problems: list[str] = []
+    by_name = False  # did names (or start_before), not structure, choose the shift?
+    if len(tied) == 1:
+        offset = tied[0]
+    else:
+        by_name = True
+        hue_costs = {o: _hue_cost(seen, _labels(offices, o, m), names) for o in tied}
+        low = min(hue_costs.values())
+        still = [o for o in tied if hue_costs[o] <= low + HUE_TIE_DEG]
+        if len(still) == 1:
+            offset = still[0]
+        elif start_before in still:
+            offset = start_before
+            if fewest == 0:
+                notes.append(_tie_text(still, offset, offices, m, episodes) + f"; took map.start_before ({start_before})")
+        elif fewest == 0:
+            raise LapMismatch([_tie_text(still, None, offices, m, episodes) + " and map.start_before "
+                               f"({start_before}) is not one of them; start the lap just before office "
+                               f"{start_before}, or make those patches' colours tell the offices apart"])
+        else:
+            offset = min(still, key=lambda o: (misfits[o], hue_costs[o]))
+    labels = _labels(offices, offset, m)
     for j, ep in enumerate(episodes):
         ep.label, ep.office = labels[j], (offset + j) % n
-        hue = _hue_mismatch(colours[j], labels[j])
-        if hue is not None:
-            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) looks {hue}, but the map has {labels[j]} at office "
-                            f"{ep.office}")
+        contradiction = _hue_contradiction(seen[j], labels[j], names)
+        if contradiction is not None and by_name:
+            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) looks {contradiction}, but the map has {labels[j]} "
+                            f"at office {ep.office}")
             continue
-        own = _loo_distance(colours, labels, j, labels[j])
-        other = min((_centroid_distance(colours, labels, j, c) for c in names if c != labels[j]), default=math.inf)
-        if own is not None and not own < CLEAR_RATIO * other:
-            nearest = min((c for c in names if c != labels[j]), key=lambda c: _centroid_distance(colours, labels, j, c))
+        nearest = _misfit(colours, labels, j, names)
+        if nearest is not None:
             problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the map "
                             f"has {labels[j]} at office {ep.office}")
+            continue
+        looks = _hue_mismatch(seen[j], labels[j])
+        if looks is not None:
+            notes.append(f"patch {j + 1} looks {looks}, but the map has {labels[j]} at office {ep.office}; "
+                         "accepted: the lap's structure fits the map")
     for a in names if not problems else []:  # only when the patches fit: else it is their mismatch
         for b in names:
             if a < b:
-                ca, cb = _centroid(colours, labels, a), _centroid(colours, labels, b)
-                if ca is not None and cb is not None and np.linalg.norm(ca - cb) < 2 * PRESENCE_THRESHOLD:
+                ca, cb = _centroid(seen, labels, a), _centroid(seen, labels, b)
+                if ca is not None and cb is not None and np.linalg.norm(ca - cb) < SAME_COLOUR:
                     problems.append(f"{a} and {b} look the same to the camera (normalised colours "
                                     f"{_fmt(ca)} and {_fmt(cb)}); they cannot be told apart")
     if problems:
         raise LapMismatch(problems)
-    notes = []
     if offset != start_before:
-        notes.append(f"the lap's first patch matched office {offset}, not map.start_before ({start_before})")
+        notes.insert(0, f"the lap's first patch matched office {offset}, not map.start_before ({start_before})")
     return offset, notes
+
+
+#: Shifts whose grouping scatter is within this ratio (plus TIE_SCATTER, normalised units
+#: squared) of the tightest group the patches equally well: structure cannot choose.
+TIE_RATIO = 0.25
+TIE_SCATTER = 0.002
+#: Among those, names choose only if one shift's hues fit better by this much (degrees, summed).
+HUE_TIE_DEG = 20.0
+#: A patch's hue contradicts its name when another of the map's colours is nearer by this much.
+HUE_CONTRADICTION_DEG = 30.0
+#: Two colours whose lap means are closer than this (normalised units) cannot be told apart.
+SAME_COLOUR = 0.08
+
+
+#: Weight of a patch's overall brightness against its colour when patches are grouped.
+BRIGHTNESS_WEIGHT = 0.35
+
+
+def grouping_features(y: np.ndarray, tape_ratio: np.ndarray) -> np.ndarray:
+    """Normalised colours (N, 3) -> a space where a change of overall brightness counts less.
+
+    y + tape_ratio is the raw reading over the floor-tape span, so a brightness change of the
+    reading is a shift of its log along (1, 1, 1): that component is weighted by
+    BRIGHTNESS_WEIGHT, the colour (the rest) fully.
+    """
+    z = np.log(np.maximum(np.asarray(y, dtype=np.float64) + np.asarray(tape_ratio, dtype=np.float64), 0.02))
+    grey = z.mean(axis=1, keepdims=True)
+    return (z - grey) + BRIGHTNESS_WEIGHT * grey
+
+
+def _misfit(colours: np.ndarray, labels: Sequence[str], j: int, names: Sequence[str]) -> str | None:
+    """The colour patch j reads like if it is not clearly nearer its own colour's other patches, else None."""
+    own = _loo_distance(colours, labels, j, labels[j])
+    if own is None:
+        return None
+    nearest = min((c for c in names if c != labels[j]), key=lambda c: _centroid_distance(colours, labels, j, c),
+                  default=None)
+    if nearest is None or own < CLEAR_RATIO * _centroid_distance(colours, labels, j, nearest):
+        return None
+    return nearest
+
+
+def _misfits(colours: np.ndarray, labels: Sequence[str], names: Sequence[str]) -> list[int]:
+    return [j for j in range(len(colours)) if _misfit(colours, labels, j, names) is not None]
+
+
+def _labels(offices: Sequence[str], offset: int, m: int) -> list[str]:
+    return [offices[(offset + j) % len(offices)] for j in range(m)]
+
+
+def structure_fits(colours: np.ndarray, offices: Sequence[str]) -> list[float]:
+    """For each cyclic shift of the map: how loosely its grouping of the patches holds together.
+
+    The within-group scatter (sum of squared distances to each group's mean, normalised units)
+    of the grouping the shift implies: which patches are the same colour. Shifts that group
+    the patches the same way (a map with every colour different) score the same.
+    """
+    m = len(colours)
+    return [round(_scatter(colours, _labels(offices, o, m)), 9) for o in range(len(offices))]
+
+
+def _hue_distance(a: float, b: float) -> float:
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def _hue_cost(colours: np.ndarray, labels: Sequence[str], names: Sequence[str]) -> float:
+    """Summed hue distance (degrees) of the patches to their names' hues (known names, clear hues)."""
+    cost = 0.0
+    for y, name in zip(colours, labels):
+        expected, hue = NAMED_HUES.get(name.lower()), _hue(y)
+        if expected is not None and hue is not None:
+            cost += _hue_distance(hue, expected)
+    return cost
+
+
+def _hue_contradiction(y: np.ndarray, name: str, names: Sequence[str]) -> str | None:
+    """'orange (hue 25 degrees)' if the patch's hue is plainly another of the map's colours, else None."""
+    expected, hue = NAMED_HUES.get(name.lower()), _hue(y)
+    if expected is None or hue is None:
+        return None
+    others = [c for c in names if c != name and c.lower() in NAMED_HUES]
+    if not others:
+        return None
+    nearest = min(others, key=lambda c: _hue_distance(hue, NAMED_HUES[c.lower()]))
+    if _hue_distance(hue, expected) - _hue_distance(hue, NAMED_HUES[nearest.lower()]) < HUE_CONTRADICTION_DEG:
+        return None
+    return f"{nearest} (hue {hue:.0f} degrees)"
+
+
+def _tie_text(tied: Sequence[int], chosen: int | None, offices: Sequence[str], m: int,
+              episodes: Sequence[Episode]) -> str:
+    """'the lap fits the map equally starting at office 0 or 2: ...' naming the telling patches."""
+    starts = " or ".join(str(o) for o in tied)
+    ref = chosen if chosen is not None else tied[0]
+    others = [o for o in tied if o != ref]
+    telling = []
+    for j in range(m):
+        options = [_labels(offices, o, m)[j] for o in [ref, *others]]
+        if len(set(options)) > 1:
+            telling.append(f"patch {j + 1} (at {episodes[j].t0:.1f} s) would be {' or '.join(options)}")
+    return (f"the lap fits the map equally well starting at office {starts} (the patches group the same way and "
+            f"their hues do not tell which); the patches that would tell them apart: {', '.join(telling)}")
 
 
 #: Hues (degrees) of common colour names. A patch whose normalised colour is more than
@@ -234,22 +387,24 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     """The whole fit. ``readings`` and ``enter_frames`` are the mission's double-check and
     patch-entry settings, so the confusion matrix describes the readings the runner takes."""
     y = normalised_readings(frames)
-    episodes = find_episodes(y, [f.t for f in frames])
-    first, notes = label_episodes(episodes, offices, start_before)
+    detected = [f.patch for f in frames]
+    episodes = find_episodes(y, [f.t for f in frames], detected)
+    floor = np.median([f.floor for f in frames], axis=0)
+    line = np.median([f.line for f in frames], axis=0)
+    tape_ratio = line / np.maximum(floor - line, MIN_SPAN)
+    first, notes = label_episodes(episodes, offices, start_before, tape_ratio=tape_ratio)
     for ep in episodes:
         truths = [frames[i].true_office for i in ep.interior if frames[i].true_office is not None]
         ep.true_office = Counter(truths).most_common(1)[0][0] if truths else None
     names = list(dict.fromkeys(offices))
     classes = fit_classes(episodes, y, names)
-    floor = np.median([f.floor for f in frames], axis=0)
-    line = np.median([f.line for f in frames], axis=0)
     provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN, 1.0, BRIGHTNESS)
     decider = ColourDecider(provisional)
     own = [decider.own_distance(y[i], names.index(e.label)) for e in episodes for i in e.interior]
     gate = max(MIN_GATE, GATE_FACTOR * float(np.percentile(own, 99))) if own else MIN_GATE
     decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN, 1.0, BRIGHTNESS))
-    decisions = [decider.decide(v) for v in y]
-    patchy = [d for d in decisions if d.presence >= PRESENCE_THRESHOLD]
+    decisions = [decider.decide(v, on_patch=d) for v, d in zip(y, detected)]
+    patchy = [c for c, d in zip(decisions, detected) if (c.presence >= PRESENCE_THRESHOLD if d is None else d)]
     read_share = sum(d.colour != NOTHING for d in patchy) / len(patchy) if patchy else 1.0
     model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share, BRIGHTNESS)
     counts = confusion_counts(episodes, decisions, names, readings, enter_frames)

@@ -9,7 +9,8 @@ that mean into a colour name or :data:`NOTHING`:
   maps the floor seen now back onto the calibration floor (follows dimming and casts),
   with a reject distance, a margin against straddling two colours, and the whole
   floor-to-line segment as a "nothing" candidate (a floor reading with some tape in it);
-- :class:`perception.calibrated.CalibratedClassifier`: models learned by `mission calibrate`.
+- :class:`perception.calibrated.CalibratedClassifier`: models learned by `mission calibrate`
+  (:func:`perception.classifiers.make_classifier` picks one by ``colours.method``).
 
 Pure functions and small stateful classes over numpy arrays; no I/O.
 """
@@ -18,13 +19,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import cv2
 import numpy as np
 
-from missions.schema import CalibratedColours, ColourReading, LineDetector, NearestColours, ThresholdColours
-from perception.line import LineObservation, band_rows, chroma, grey_percentile, sampled_rows
+from perception.config import (
+    ColourReading,
+    LineDetector,
+    NearestColours,
+    ThresholdColours,
+)
+from perception.line import (
+    LineObservation,
+    band_rows,
+    chroma,
+    grey_percentile,
+    sampled_rows,
+)
 
 NOTHING = "nothing"
 
@@ -153,20 +164,3 @@ class NearestClassifier:
 
     def classify(self, rgb: np.ndarray) -> str:
         return self.classify_detail(rgb).colour
-
-
-def make_classifier(spec: ThresholdColours | NearestColours | CalibratedColours) -> Any:
-    """The classifier the mission's ``colours.method`` asks for."""
-    if isinstance(spec, ThresholdColours):
-        return ThresholdClassifier(spec)
-    if isinstance(spec, NearestColours):
-        return NearestClassifier(spec)
-    if isinstance(spec, CalibratedColours):
-        from perception.calibrated import CalibratedClassifier  # it builds on this module
-
-        if spec.model is None or not all(np.all(np.isfinite(c.mean)) for c in spec.model.classes.values()):
-            raise ValueError("colours.method 'calibrated': the calibration was not loaded (load the mission with "
-                             "missions.loader.load_mission)")
-        return CalibratedClassifier(spec.model, rate=spec.floor_tracking_rate, track=spec.track_floor,
-                                    gate=spec.reject_distance, margin=spec.margin, source=spec.calibration_path)
-    raise TypeError(f"expected ThresholdColours, NearestColours or CalibratedColours, got {type(spec).__name__}")

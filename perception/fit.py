@@ -48,8 +48,9 @@ class CalibrationFit:
         self.unfit_periods = 0
         self.lowest_share: float | None = None
 
-    def observe(self, reading: _Reading, t: float) -> None:
-        if not reading.presence >= PRESENCE_THRESHOLD:
+    def observe(self, reading: _Reading, t: float, *, patch: bool | None = None) -> None:
+        """``patch``: the patch detector's verdict; None judges by the reading's presence."""
+        if not (reading.presence >= PRESENCE_THRESHOLD if patch is None else patch):
             return
         read = reading.colour != NOTHING
         self.patch_frames += 1

@@ -1,8 +1,8 @@
 """Reading a calibration lap frame by frame, before any colour is known.
 
-A patch is anything far from floor and tape once readings are normalised against the floor
-and tape seen now (:func:`perception.normalise.presence`): that needs no colour model and
-holds under any light. Between patches the floor and tape colours are followed exactly as
+A patch is what the colour-agnostic detector (:mod:`perception.patches`) says: a region that
+departs from the floor followed now and hides the tape, whatever its colour; the runs use the
+same detector. Between patches the floor and tape colours are followed exactly as
 the calibrated classifier will follow them in a run, so the lap's readings are normalised
 the same way the run's will be. Pure: frames in, :class:`LapFrame` records out.
 """
@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from missions.schema import ColourReading, LineDetector
 from perception.calibration import LapFrame
 from perception.colour import NOTHING, read_colour
+from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, detect_line
-from perception.normalise import PRESENCE_THRESHOLD, Background, presence
+from perception.normalise import Background
+from perception.patches import PatchDetector
 
 #: What the patch tracker is told on a patch-like frame (the colour is not known yet).
 PATCH = "patch"
@@ -28,6 +29,7 @@ class LapReader:
         self.line_cfg = line_cfg
         self.colour_cfg = colour_cfg
         self.background = Background(np.full(3, np.nan), np.full(3, np.nan), rate)
+        self.patches = PatchDetector(self.background, colour_cfg.band)
         self.frames: list[LapFrame] = []
         self.line: LineObservation | None = None
 
@@ -38,11 +40,13 @@ class LapReader:
         rgb = read_colour(image, self.colour_cfg)
         bg = self.background
         primed = bg.floor_readings > 0 and bg.line_readings > 0
-        patchy = primed and presence(bg.normalise(rgb)) >= PRESENCE_THRESHOLD
+        seen = self.patches.observe(image)
+        patchy = primed and seen.patch
         if primed:
-            self.frames.append(LapFrame(stamp, rgb, bg.floor.copy(), bg.line.copy(), true_office))
-        if not patchy and not on_patch and self.line.found:
+            self.frames.append(LapFrame(stamp, rgb, bg.floor.copy(), bg.line.copy(), true_office, patchy))
+        if not seen.in_view and not on_patch and self.line.found:
             bg.observe(image, self.colour_cfg, self.line_cfg, self.line)
+            self.patches.learn_floor()
         else:
             bg.interrupt()
         return PATCH if patchy else NOTHING

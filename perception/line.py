@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from missions.schema import Band, LineDetector
+from perception.config import Band, LineDetector
 
 #: Percentile of the band's valid grey levels taken as the floor level. High, because the
 #: tape can cover half of the valid pixels when a patch hides part of the band.

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from missions.schema import ColourReading, LineDetector
 from perception.colour import read_floor
+from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, sampled_rows
 
 #: Floor and line must differ by at least this much (grey levels) in a channel, else the

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 
 from hal.sim.backend import SimBackend
 from hal.sim.worlds import build_world
-from missions import calibrate as cal
-from missions.cli import mission_main
+from missions.commands import calibrate as cal
+from missions.commands.cli import mission_main
 from missions.compiler import compile_mission
 from missions.loader import LoadedMission, load_mission
 from missions.runner import run_mission
@@ -202,7 +202,7 @@ def test_a_run_log_with_camera_frames_is_a_recording_too(lap, tmp_path: Path) ->
     data["log"] = {"frames_hz": 20, "frame_width": 320}
     recorded = tmp_path / "record.yaml"
     recorded.write_text(yaml.safe_dump(data, sort_keys=False))
-    proc = subprocess.run([sys.executable, "-m", "missions.cli", str(recorded), "--sim", "--seed", "2", "--json",
+    proc = subprocess.run([sys.executable, "-m", "missions.commands.cli", str(recorded), "--sim", "--seed", "2", "--json",
                            "--quiet", "--log", str(tmp_path / "runs")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     log = json.loads(proc.stdout)["log"]
@@ -356,7 +356,7 @@ def frame(floor: np.ndarray, tape: np.ndarray, patch_rows: int = 0, patch: np.nd
 
 @pytest.fixture
 def tracker():
-    from missions.schema import Band, ColourReading, LineDetector
+    from perception.config import Band, ColourReading, LineDetector
     from perception.line import LineObservation
 
     colour, line = ColourReading(band=Band(rows=[0.35, 0.65])), LineDetector(band=Band(rows=[0.8, 1.0]))

@@ -12,8 +12,8 @@ import yaml
 from missions.calibration_file import load_calibration
 from missions.errors import MissionError
 from missions.loader import load_mission
-from perception.colour import make_classifier
 from perception.calibrated import CalibratedClassifier
+from perception.classifiers import make_classifier
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "lab_calibrated.yaml"
@@ -37,9 +37,9 @@ def line_of(text: str, needle: str) -> int:
 def test_the_shipped_mission_loads_its_calibration_and_learned_model() -> None:
     mission = load_mission(MISSION)
     cal = load_calibration(SHIPPED)
-    assert set(mission.spec.colours.classes) == set(mission.colours) == set(cal.classes)
+    assert set(mission.colour_spec.classes) == set(mission.colours) == set(cal.classes)
     assert mission.spec.localization.measurement_model == cal.measurement_model
-    assert isinstance(make_classifier(mission.spec.colours), CalibratedClassifier)
+    assert isinstance(make_classifier(mission.colour_spec), CalibratedClassifier)
     # what the file says about itself
     assert re.match(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d$", cal.created)
     assert cal.source.kind == "sim" and cal.source.mission.endswith("lab_calibrated.yaml")
@@ -104,8 +104,8 @@ def test_the_learned_model_needs_calibrated_colours(tmp_path: Path) -> None:
 
 def test_the_classifier_starts_from_the_calibration_floor_and_reads_its_colours() -> None:
     mission = load_mission(MISSION)
-    classifier = make_classifier(mission.spec.colours)
-    model = mission.spec.colours.model
+    classifier = make_classifier(mission.colour_spec)
+    model = mission.colour_spec.model
     for name, c in model.classes.items():  # each colour's mean, as the camera saw it on the lap
         rgb = c.mean * np.maximum(model.floor_rgb - model.line_rgb, 8.0) + model.line_rgb
         assert classifier.classify(rgb) == name

@@ -10,9 +10,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from emulators.rig import wait_for
-from hal.capture import Capture, libcamera_pipeline, parse_source, resolve_source
+
+from hal.real.capture import Capture, libcamera_pipeline, parse_source, resolve_source
 from missions.errors import CameraError
 
 

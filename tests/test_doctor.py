@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from emulators.opencr import OpenCREmulator
 from emulators.rig import frame_folder
 from emulators.xm430 import XM430PairEmulator
-from missions.cli import mission_main
+
+from missions.commands.cli import mission_main
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "missions" / "lab.yaml"
@@ -61,7 +61,7 @@ def test_a_healthy_turtlebot_passes_every_check(capsys, frames):
 
 def test_nothing_connected_gives_a_clear_report_and_exit_1(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-c", "import sys; from missions.cli import mission_main; sys.exit(mission_main())",
+        [sys.executable, "-c", "import sys; from missions.commands.cli import mission_main; sys.exit(mission_main())",
          "doctor", str(LAB), "--port", str(tmp_path / "ttyACM0"), "--camera", "/dev/video97"],
         capture_output=True, text=True, cwd=ROOT)
     lines = proc.stdout.splitlines()
@@ -110,6 +110,7 @@ def test_the_two_wheel_motors_are_checked_for_the_dynamixel_backend(capsys, fram
         code, lines = doctor(capsys, str(mission), "--port", bus.path, "--camera", str(frames))
         assert code == 1
         assert "latched hardware error: input voltage" in line(lines, "FAIL", "right wheel")
+
 
 def test_motor_firmware_older_than_v38_is_a_problem_with_a_fix(capsys, frames, tmp_path):
     mission = mission_with_robot(tmp_path, backend="dynamixel")

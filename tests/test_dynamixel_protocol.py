@@ -4,16 +4,22 @@ timeouts, retries and error handling against an emulated device on a pseudo-term
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from emulators.opencr import OpenCREmulator
 from emulators.wire import crc16_bitwise
 from emulators.xm430 import XM430PairEmulator
-from hal.dynamixel.crc import crc16
-from hal.dynamixel.errors import CorruptPacket, HardwareAlert, PacketTimeout, PortLost, StatusError
-from hal.dynamixel.link import DynamixelLink
-from hal.dynamixel.protocol import (
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hal.real.dynamixel.crc import crc16
+from hal.real.dynamixel.errors import (
+    CorruptPacket,
+    HardwareAlert,
+    PacketTimeout,
+    PortLost,
+    StatusError,
+)
+from hal.real.dynamixel.link import DynamixelLink
+from hal.real.dynamixel.protocol import (
     Instruction,
     PacketReader,
     check_status,

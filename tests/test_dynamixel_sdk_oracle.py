@@ -41,8 +41,8 @@ from dynamixel_sdk import (  # noqa: E402
 )
 from dynamixel_sdk import port_handler as sdk_port_handler  # noqa: E402
 
-from hal.dynamixel.crc import crc16  # noqa: E402
-from hal.dynamixel.protocol import (  # noqa: E402
+from hal.real.dynamixel.crc import crc16  # noqa: E402
+from hal.real.dynamixel.protocol import (  # noqa: E402
     HEADER,
     Instruction,
     PacketReader,

@@ -66,7 +66,7 @@ def test_max_time_ends_the_run_as_failed_with_the_robot_stopped() -> None:
 
 
 def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "missions.cli", *args], capture_output=True, text=True, cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "missions.commands.cli", *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=120, **kwargs)
 
 
@@ -95,7 +95,7 @@ def test_bad_arguments_exit_2() -> None:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_interrupts_the_run_with_130(sig: int) -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "missions.cli", "missions/lab.yaml", "--sim", "--realtime", "--json"],
+    proc = subprocess.Popen([sys.executable, "-m", "missions.commands.cli", "missions/lab.yaml", "--sim", "--realtime", "--json"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(3.0)  # let it load and drive for a while in real time
     os.kill(proc.pid, sig)

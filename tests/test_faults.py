@@ -18,12 +18,12 @@ import pytest
 import yaml
 
 from hal.sim.backend import SimBackend
+from hal.sim.config import SimSpec
 from hal.sim.faults import FaultInjector, between, point_at
 from hal.sim.worlds import build_world
 from missions.compiler import compile_mission
 from missions.loader import load_mission_text
 from missions.runner import RunResult, run_mission
-from missions.schema import SimSpec
 from missions.testing import deep_merge
 from perception.frame_health import garbled_rows, same_image, signature
 

@@ -12,15 +12,15 @@ from __future__ import annotations
 import contextlib
 import io
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Callable, Sequence
 
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from time_limit import time_limit
-from missions.cli import mission_main, run_mission_main
+
+from missions.commands.cli import mission_main, run_mission_main
 
 ROOT = Path(__file__).resolve().parents[1]
 SECONDS_PER_CALL = 30.0

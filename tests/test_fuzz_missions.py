@@ -13,14 +13,14 @@ import copy
 import math
 import re
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from time_limit import time_limit
+
 from missions.compiler import compile_mission
 from missions.errors import MissionError
 from missions.loader import LoadedMission, load_mission_text

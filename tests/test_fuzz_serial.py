@@ -1,5 +1,5 @@
 """Garbage on the serial line: random bytes, truncated and oversized packets, against the
-DYNAMIXEL Protocol 2.0 parser (hal.dynamixel.protocol) and the link that uses it, the
+DYNAMIXEL Protocol 2.0 parser (hal.real.dynamixel.protocol) and the link that uses it, the
 latter on a pseudo-terminal with an emulated device that answers with the garbage.
 
 The promise: the parser only ever returns packets whose CRC is right or raises
@@ -13,14 +13,14 @@ from __future__ import annotations
 import time
 
 import pytest
+from emulators.pty_device import PtyDevice
+from emulators.wire import Received, crc16_bitwise, status_packet
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from emulators.pty_device import PtyDevice
-from emulators.wire import Received, crc16_bitwise, status_packet
-from hal.dynamixel.errors import CorruptPacket
-from hal.dynamixel.link import DynamixelLink
-from hal.dynamixel.protocol import MAX_LENGTH, Packet, PacketReader
+from hal.real.dynamixel.errors import CorruptPacket
+from hal.real.dynamixel.link import DynamixelLink
+from hal.real.dynamixel.protocol import MAX_LENGTH, Packet, PacketReader
 from missions.errors import CommunicationError
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from behaviours.config import LiftDetection
 from hal.sim.backend import SimBackend
 from hal.sim.worlds import build_world
 from missions.loader import load_mission_text
-from missions.schema import LiftDetection
 from perception.lift import GRAVITY, LiftDetector, LiftLimits
 
 LAB = "missions/lab.yaml"

@@ -12,11 +12,17 @@ import yaml
 
 from hal.sim.backend import FloorRenderer, Optics, SimBackend
 from hal.sim.camera import PinholeCamera
-from hal.sim.lighting import PRESETS, Light, LightingSchedule, apply_lighting, lit_colour
+from hal.sim.config import Lighting, LightingPreset, LightingStep, SimCamera, SimSpec
+from hal.sim.lighting import (
+    PRESETS,
+    Light,
+    LightingSchedule,
+    apply_lighting,
+    lit_colour,
+)
 from hal.sim.world import Patch, World
 from missions.errors import MissionError
 from missions.loader import load_mission_text
-from missions.schema import Lighting, LightingPreset, LightingStep, SimCamera, SimSpec
 
 FLOOR = (180, 172, 160)
 TAPE = (70, 68, 66)

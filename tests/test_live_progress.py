@@ -23,7 +23,7 @@ def run_on_a_terminal(*args: str, timeout: float = 60.0) -> tuple[int, str]:
     """Run run-mission with stderr on a pseudo-terminal; return its exit code and what the terminal got."""
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))  # a 120-column terminal
-    proc = subprocess.Popen([sys.executable, "-m", "missions.cli", *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen([sys.executable, "-m", "missions.commands.cli", *args], cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=slave, stdin=subprocess.DEVNULL)
     os.close(slave)
     chunks = []

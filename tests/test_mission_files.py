@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from missions.commands.cli import mission_main
 from missions.errors import MissionError
 from missions.loader import load_mission
-from missions.cli import mission_main
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = (ROOT / "missions" / "lab.yaml").read_text()
@@ -111,7 +111,7 @@ def test_mission_check_exits_2_with_one_line(tmp_path: Path, capsys: pytest.Capt
 
 def test_run_mission_on_a_broken_file_exits_2_without_traceback(tmp_path: Path) -> None:
     bad = write(tmp_path, LAB.replace("offices: [", "offices: [[", 1))
-    proc = subprocess.run([sys.executable, "-m", "missions.cli", str(bad), "--sim"], capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-m", "missions.commands.cli", str(bad), "--sim"], capture_output=True, text=True,
                           cwd=ROOT, timeout=60)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
@@ -120,7 +120,7 @@ def test_run_mission_on_a_broken_file_exits_2_without_traceback(tmp_path: Path) 
 
 def test_without_sim_the_real_robot_is_used_never_the_simulator(tmp_path: Path) -> None:
     """lab.yaml names the turtlebot: with no robot attached it fails clearly, it does not simulate."""
-    proc = subprocess.run([sys.executable, "-m", "missions.cli", "missions/lab.yaml", "--max-time", "1",
+    proc = subprocess.run([sys.executable, "-m", "missions.commands.cli", "missions/lab.yaml", "--max-time", "1",
                            "--port", str(tmp_path / "no-such-port"), "--no-log"],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert proc.returncode == 1

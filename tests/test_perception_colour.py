@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from missions.schema import Band, ColourReading, NearestColours, ThresholdColours
+from perception.classifiers import make_classifier
 from perception.colour import (
     NOTHING,
     NearestClassifier,
     ThresholdClassifier,
-    make_classifier,
     read_colour,
     read_floor,
 )
+from perception.config import Band, ColourReading, NearestColours, ThresholdColours
 
 H, W = 480, 640
 READING = ColourReading(band=Band(rows=[0.4, 0.6]))  # rows 192..288

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from missions.schema import Band, LineDetector
+from perception.config import Band, LineDetector
 from perception.line import (
     LineObservation,
     band_rows,

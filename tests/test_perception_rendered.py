@@ -12,7 +12,8 @@ from hal.sim.camera import PinholeCamera
 from hal.sim.lighting import NoiseBank
 from hal.sim.worlds import build_world
 from missions.loader import load_mission
-from perception.colour import NOTHING, make_classifier, read_colour
+from perception.classifiers import make_classifier
+from perception.colour import NOTHING, read_colour
 from perception.line import detect_line, find_line_column, find_line_robust
 
 NEUTRAL = (1.0, 1.0, 1.0)
@@ -72,7 +73,7 @@ def test_line_is_lost_on_a_patch_and_the_column_method_does_not_notice() -> None
 @pytest.mark.parametrize("path", ["missions/lab.yaml", "missions/seed.yaml", "missions/lab_floor.yaml"])
 def test_each_patch_reads_as_its_colour_and_the_tape_as_nothing(path: str) -> None:
     mission, world, camera, renderer, noise = rig(path)
-    classifier = make_classifier(mission.spec.colours)
+    classifier = make_classifier(mission.colour_spec)
     reading = mission.spec.perception.colour
     for patch in world.patches:
         pose = pose_along(world, patch.centre_s - camera.x_m)
@@ -87,7 +88,7 @@ def test_each_patch_reads_as_its_colour_and_the_tape_as_nothing(path: str) -> No
 
 def test_a_reading_straddling_a_patch_edge_is_not_a_confident_wrong_colour() -> None:
     mission, world, camera, renderer, noise = rig("missions/lab.yaml")
-    classifier = make_classifier(mission.spec.colours)
+    classifier = make_classifier(mission.colour_spec)
     reading = mission.spec.perception.colour
     length = mission.spec.sim.world.patch_length_m
     for patch in world.patches:

@@ -30,6 +30,6 @@ def test_readme_errors_are_what_the_tool_prints(tmp_path: Path) -> None:
     text = (ROOT / "missions" / "lab.yaml").read_text().replace("cruise_speed:", "cruise_sped:")
     broken = tmp_path / "broken.yaml"
     broken.write_text(text)
-    proc = subprocess.run([sys.executable, "-m", "missions.cli", str(broken), "--sim"], cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "missions.commands.cli", str(broken), "--sim"], cwd=ROOT, capture_output=True, text=True)
     message = proc.stderr.strip().split(": error: ", 1)[1].replace(str(broken), "missions/broken.yaml")
     assert message.split(": ", 1)[1] in README

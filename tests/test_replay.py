@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
-
 from logged_runs import ROOT, lab_run
-from missions.cli import run_mission_main
-from missions.replay import replay_run
+
+from missions.commands.cli import run_mission_main
+from missions.commands.replay import replay_run
 
 
 def _rows(updates):

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from logged_runs import ROOT, lab_run
 from matplotlib.image import imread
 
-from logged_runs import ROOT, lab_run
-from missions.cli import mission_main
-from missions.report import FIGURES
+from missions.commands.cli import mission_main
+from missions.commands.report import FIGURES
 
 
 def _looks_like_a_figure(path: Path) -> None:
@@ -65,7 +65,7 @@ def test_report_on_a_file_that_is_not_a_run_log_is_one_clear_error(tmp_path: Pat
 def test_report_without_matplotlib_says_which_extra_to_install(tmp_path: Path) -> None:
     log, _ = lab_run()
     code = ("import sys; sys.modules['matplotlib'] = None\n"  # as if the optional extra were not installed
-            "from missions.cli import mission_main; sys.exit(mission_main(sys.argv[1:]))")
+            "from missions.commands.cli import mission_main; sys.exit(mission_main(sys.argv[1:]))")
     proc = subprocess.run([sys.executable, "-c", code, "report", str(log), "--out", str(tmp_path)],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert proc.returncode == 1

@@ -16,12 +16,12 @@ from pathlib import Path
 import cv2
 import pytest
 import yaml
-
 from emulators.opencr import OpenCREmulator
 from emulators.rig import wait_for
 from emulators.xm430 import XM430PairEmulator
-from hal.opencr import firmware_wheel_lsb
-from missions.cli import make_backend
+
+from hal.real.opencr import firmware_wheel_lsb
+from missions.commands.cli import make_backend
 from missions.compiler import compile_mission
 from missions.errors import BackendError
 from missions.loader import load_mission_text
@@ -63,7 +63,7 @@ def opencr():
 def run_mission_process(opencr: OpenCREmulator, camera: Path, cwd: Path, *extra: str,
                         mission: Path = LAB) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "missions.cli", str(mission), "--port", opencr.path, "--camera", str(camera), *extra],
+        [sys.executable, "-m", "missions.commands.cli", str(mission), "--port", opencr.path, "--camera", str(camera), *extra],
         cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
@@ -138,11 +138,12 @@ def test_a_killed_run_mission_is_stopped_by_the_opencr_heartbeat_timeout(opencr,
 def test_a_killed_run_mission_is_stopped_by_the_motors_bus_watchdog(videos, tmp_path):
     data = yaml.safe_load(LAB.read_text())
     data["robot"]["backend"] = "dynamixel"
+    data["safety"].pop("lift")  # the XM430 pair has no IMU: a lift guard would be refused at load
     mission = tmp_path / "lab_dynamixel.yaml"
     mission.write_text(yaml.safe_dump(data, sort_keys=False))
     with XM430PairEmulator() as bus:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "missions.cli", str(mission), "--port", bus.path, "--camera", str(videos["long"]),
+            [sys.executable, "-m", "missions.commands.cli", str(mission), "--port", bus.path, "--camera", str(videos["long"]),
              "--max-time", "30"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             assert wait_for(lambda: bus.body_velocity()[0] > 0.05, timeout=15)
@@ -216,3 +217,16 @@ def test_a_serial_link_that_fails_ends_the_run_and_the_zero_still_reaches_the_op
     with pytest.raises(BackendError, match="lost the OpenCR on .* could not reconnect .*CRC"):
         run_mission(compile_mission(mission), backend, on_tick=garble)
     assert_stopped_last(opencr)
+
+
+def test_a_lift_guard_on_a_backend_without_an_imu_is_refused_at_load(tmp_path):
+    data = yaml.safe_load(LAB.read_text())
+    data["robot"]["backend"] = "dynamixel"
+    mission = tmp_path / "lab_dynamixel.yaml"
+    mission.write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = subprocess.run([sys.executable, "-m", "missions.commands.cli", str(mission), "--port", "/dev/null"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    line = proc.stderr.strip().splitlines()[-1]
+    assert "lab_dynamixel.yaml:" in line and "safety.lift" in line and "'dynamixel' backend" in line, line
+    assert "Traceback" not in proc.stderr

@@ -18,13 +18,13 @@ import cv2
 import jsonschema
 import numpy as np
 import pytest
+from logged_runs import ROOT, lab_run
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 
 from hal.sim.backend import SimBackend
 from hal.sim.worlds import build_world
-from logged_runs import ROOT, lab_run
-from missions.cli import run_mission_main
+from missions.commands.cli import run_mission_main
 from missions.compiler import compile_mission
 from missions.loader import load_mission
 from missions.runner import run_mission
@@ -134,7 +134,7 @@ def test_a_crash_is_logged_as_an_error_and_the_log_is_closed(tmp_path: Path) -> 
 
 def test_sigkill_mid_run_leaves_a_log_readable_up_to_shortly_before_the_kill(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "missions.cli", "missions/lab.yaml", "--sim", "--realtime",
+    proc = subprocess.Popen([sys.executable, "-m", "missions.commands.cli", "missions/lab.yaml", "--sim", "--realtime",
                              "--log", str(path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 30

@@ -11,7 +11,7 @@ import jsonschema
 import pytest
 import yaml
 
-from missions.cli import mission_main
+from missions.commands.cli import mission_main
 from missions.errors import MissionError
 from missions.json_schema import mission_json_schema
 from missions.loader import load_mission_text

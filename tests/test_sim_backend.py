@@ -9,11 +9,19 @@ import numpy as np
 import pytest
 
 from hal.sim.backend import SimBackend
+from hal.sim.config import (
+    CameraDropout,
+    Lighting,
+    LightingStep,
+    SimCamera,
+    SimDrive,
+    SimFaults,
+    SimSpec,
+)
 from hal.sim.kinematics import DifferentialDrive
 from hal.sim.lighting import LightingSchedule, NoiseBank, apply_lighting
 from hal.sim.world import Patch, World
 from missions.errors import BackendError
-from missions.schema import CameraDropout, Lighting, LightingStep, SimCamera, SimDrive, SimFaults, SimSpec
 
 FLOOR = (200, 200, 200)
 LINE = (30, 30, 30)

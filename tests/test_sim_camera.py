@@ -9,8 +9,8 @@ import pytest
 
 from hal.sim.backend import SimBackend
 from hal.sim.camera import PinholeCamera
+from hal.sim.config import SimCamera, SimSpec
 from hal.sim.world import Patch, World
-from missions.schema import SimCamera, SimSpec
 
 FLOOR = (200, 200, 200)
 LINE = (30, 30, 30)

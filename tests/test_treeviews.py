@@ -9,7 +9,7 @@ import behaviortreepy as bt
 import pydot
 import pytest
 
-from missions.cli import mission_main
+from missions.commands.cli import mission_main
 from missions.compiler import compile_mission
 from missions.loader import load_mission
 from missions.treeviews import flatten, ports, to_btcpp_xml, to_dot, to_svg

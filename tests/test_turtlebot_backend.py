@@ -6,14 +6,14 @@ import math
 import time
 
 import pytest
+from emulators.opencr import OpenCREmulator
+from emulators.rig import drive, frame_folder, robot_spec, wait_for
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emulators.opencr import OpenCREmulator
-from emulators.rig import drive, frame_folder, robot_spec, wait_for
-from hal.capture import Capture
-from hal.opencr import firmware_wheel_lsb
-from hal.turtlebot import TurtleBotBackend
+from hal.real.capture import Capture
+from hal.real.opencr import firmware_wheel_lsb
+from hal.real.turtlebot import TurtleBotBackend
 from missions.errors import BackendError, DeviceError
 
 

@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
+from hal.errors import ConfigError
+from hal.sim.config import SimSpec
 from hal.sim.world import World
 from hal.sim.worlds import build_world
-from missions.errors import MissionError
-from missions.schema import SimSpec
 
 MISSIONS = pathlib.Path(__file__).resolve().parents[1] / "missions"
 OFFICES = [
@@ -114,7 +114,7 @@ def test_tape_is_line_colour_away_from_patches(generated: World) -> None:
 
 
 def test_map_too_long_for_loop() -> None:
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES * 2, 0, SimSpec(palette=PALETTE), MISSIONS, "m.yaml")
     assert err.value.field == "sim.world"
     assert "sim.world" in str(err.value) and "do not fit" in str(err.value)
@@ -122,7 +122,7 @@ def test_map_too_long_for_loop() -> None:
 
 def test_missing_palette_colour() -> None:
     palette = {k: v for k, v in PALETTE.items() if k != "blue"}
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES, 0, SimSpec(palette=palette), MISSIONS)
     assert err.value.field == "sim.palette" and "'blue'" in str(err.value)
 
@@ -150,7 +150,7 @@ def test_lab_floor_start_before_shifts_numbering() -> None:
 
 
 def test_missing_image() -> None:
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES, 0, lab_sim(image="worlds/nope.png"), MISSIONS, "lab.yaml")
     assert err.value.field == "sim.world.image" and err.value.where == "lab.yaml"
     assert str((MISSIONS / "worlds/nope.png").resolve()) in str(err.value)
@@ -158,13 +158,13 @@ def test_missing_image() -> None:
 
 def test_unreadable_image(tmp_path: pathlib.Path) -> None:
     (tmp_path / "floor.png").write_text("not a png")
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES, 0, lab_sim(image="floor.png"), tmp_path)
     assert "sim.world.image" in str(err.value)
 
 
 def test_map_with_fewer_offices_than_patches() -> None:
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES[:11], 0, lab_sim(), MISSIONS)
     assert err.value.field == "sim.world.image"
     assert "found 12 patches along the line, the map has 11 offices" in str(err.value)
@@ -173,7 +173,7 @@ def test_map_with_fewer_offices_than_patches() -> None:
 def test_map_with_two_colours_swapped() -> None:
     swapped = OFFICES.copy()
     swapped[3], swapped[4] = swapped[4], swapped[3]  # yellow <-> blue
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(swapped, 0, lab_sim(), MISSIONS)
     message = str(err.value)
     assert err.value.field == "sim.world.image" and "sim.world.image" in message
@@ -181,13 +181,13 @@ def test_map_with_two_colours_swapped() -> None:
 
 
 def test_bad_aspect_ratio() -> None:
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES, 0, lab_sim(size_m=[5.0, 4.0]), MISSIONS)
     assert err.value.field == "sim.world.size_m" and "sim.world.size_m" in str(err.value)
 
 
 def test_start_off_the_tape() -> None:
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(ConfigError) as err:
         build_world(OFFICES, 0, lab_sim(start={"x_m": 0.0, "y_m": 0.0, "heading_deg": 0.0}), MISSIONS)
     assert err.value.field == "sim.world.start" and "sim.world.start" in str(err.value)
 

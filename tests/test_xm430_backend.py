@@ -5,14 +5,14 @@ from __future__ import annotations
 import time
 
 import pytest
+from emulators.rig import drive, frame_folder, robot_spec, wait_for
+from emulators.xm430 import XM430PairEmulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emulators.rig import drive, frame_folder, robot_spec, wait_for
-from emulators.xm430 import XM430PairEmulator
-from hal.capture import Capture
-from hal.diffdrive import LSB_PER_MPS, wheel_speeds
-from hal.xm430 import XM430Backend
+from hal.real.capture import Capture
+from hal.real.diffdrive import LSB_PER_MPS, wheel_speeds
+from hal.real.xm430 import XM430Backend
 from missions.errors import DeviceError
 
 

@@ -18,6 +18,7 @@ import py_trees
 
 from benchmarks.suite.variants import VARIANTS, load, world_for
 from hal.sim.backend import SimBackend
+from missions.backends import open_backend
 from missions.compiler import compile_mission
 from missions.loader import LoadedMission
 
@@ -71,7 +72,7 @@ def per_tick(variant: str, seconds: float, seed: int = 1) -> dict[str, Any]:
     """The shipped mission at 640x480, from before office 0."""
     baseline = _peak_mb()
     mission = load(VARIANTS[variant], 0)
-    out = timed_loop(mission, SimBackend(world_for(mission), mission.spec.sim, seed=seed), seconds)
+    out = timed_loop(mission, open_backend(mission, name="sim", seed=seed, world=world_for(mission)), seconds)
     return {"variant": variant, **out, "peak_rss_mb": _peak_mb(), "rss_before_world_mb": baseline}
 
 
@@ -83,7 +84,7 @@ def offices(n: int, seconds: float, seed: int = 1) -> dict[str, Any]:
     rng = random.Random(n)
     colours = MAP if n == 12 else [rng.choice(MAP) for _ in range(n)]
     mission = load(lab, 0, {"map": {"offices": colours}})
-    out = timed_loop(mission, SimBackend(world, mission.spec.sim, seed=seed), seconds)
+    out = timed_loop(mission, open_backend(mission, name="sim", seed=seed, world=world), seconds)
     return {"offices": n, **out, "peak_rss_mb": _peak_mb()}
 
 
@@ -99,5 +100,5 @@ def resolution(width: int, seconds: float, seed: int = 1) -> dict[str, Any]:
         "perception": {"line": {"smoothing_px": max(1, round(base.perception.line.smoothing_px * k))}},
     }
     mission = load(VARIANTS["lab/generated"], 0, overrides)
-    out = timed_loop(mission, SimBackend(world_for(mission), mission.spec.sim, seed=seed), seconds)
+    out = timed_loop(mission, open_backend(mission, name="sim", seed=seed, world=world_for(mission)), seconds)
     return {"width": width, "height": width * 3 // 4, **out, "peak_rss_mb": _peak_mb()}

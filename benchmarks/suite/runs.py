@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.suite.variants import VARIANTS, load, world_for
-from hal.sim.backend import SimBackend
+from missions.backends import open_backend
 from missions.compiler import compile_mission
 from missions.runner import run_mission
 
@@ -32,7 +32,7 @@ def mission_runs(variant: str, start: int, seeds: list[int], overrides: dict[str
     world = world_for(mission)
     out = []
     for seed in seeds:
-        hal = SimBackend(world, mission.spec.sim, seed=seed)
+        hal = open_backend(mission, name="sim", seed=seed, world=world)
         result = run_mission(compiled, hal)
         s = result.summary()
         out.append({
@@ -62,7 +62,7 @@ def lap(variant: str, seed: int, cruise_speed: float | None = None) -> dict:
         overrides["line_following"] = {"cruise_speed": cruise_speed}
     mission = load(v, 0, overrides)
     world = world_for(mission)
-    hal = SimBackend(world, mission.spec.sim, seed=seed)
+    hal = open_backend(mission, name="sim", seed=seed, world=world)
     cam = hal.camera
     band_row = 0.9 * cam.height
     edge = cam.image_to_floor(np.array([[0.0, band_row], [cam.width - 1.0, band_row]]), (0.0, 0.0, 0.0))
@@ -103,7 +103,7 @@ def fault_run(variant: str, fault: str, seed: int, spec: dict[str, Any], overrid
     """The mission from before office 0 with one injected fault; how it ended."""
     v = VARIANTS[variant]
     mission = load(v, 0, {**(overrides or {}), "sim": {"faults": {fault: [spec]}}})
-    hal = SimBackend(world_for(mission), mission.spec.sim, seed=seed)
+    hal = open_backend(mission, name="sim", seed=seed, world=world_for(mission))
     t0 = time.monotonic()
     result = run_mission(compile_mission(mission), hal)
     s = result.summary()

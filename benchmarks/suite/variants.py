@@ -21,7 +21,7 @@ import yaml
 
 from hal.sim.faults import centre_s, point_at
 from hal.sim.world import World
-from hal.sim.worlds import build_world
+from missions.backends import sim_world
 from missions.loader import LoadedMission, load_mission_text
 from missions.testing import deep_merge
 
@@ -75,7 +75,7 @@ def load(variant: Variant, start: int = 0, overrides: dict[str, Any] | None = No
 
 
 def world_for(mission: LoadedMission) -> World:
-    return build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    return sim_world(mission)
 
 
 @functools.lru_cache(maxsize=None)

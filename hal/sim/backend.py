@@ -14,8 +14,11 @@ from typing import Callable
 import cv2
 import numpy as np
 
+from hal.backends import BuildRequest
 from hal.base import Backend, Frame, GroundTruth, Imu, Odometry, Pose
+from hal.errors import BackendError
 from hal.sim.camera import PinholeCamera, PoseTuple
+from hal.sim.config import SimSpec
 from hal.sim.faults import NO_FAULTS, CaptureFaults, FaultInjector
 from hal.sim.kinematics import DifferentialDrive
 from hal.sim.lighting import (
@@ -29,8 +32,6 @@ from hal.sim.lighting import (
     vignette_map,
 )
 from hal.sim.world import World
-from missions.errors import BackendError
-from missions.schema import SimSpec
 
 _EPS = 1e-9
 
@@ -351,3 +352,13 @@ def _floor_rgb(world: World, spec: SimSpec) -> tuple[int, int, int]:
     if rgb is None:
         rgb = world.floor[0, 0].tolist()
     return tuple(int(round(c)) for c in rgb)  # type: ignore[return-value]
+
+
+def build(request: BuildRequest) -> SimBackend:
+    """The backend table's builder (hal/backends.py): the mission's world, or ``request.world`` reused."""
+    from hal.sim.worlds import build_world
+
+    world = request.world
+    if world is None:
+        world = build_world(list(request.offices), request.start_before, request.sim, request.base_dir)
+    return SimBackend(world, request.sim, seed=request.seed, realtime=request.realtime)

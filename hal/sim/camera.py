@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from missions.schema import SimCamera
+from hal.sim.config import SimCamera
 
 PoseTuple = tuple[float, float, float]
 

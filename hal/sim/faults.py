@@ -16,13 +16,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
+from hal.sim.config import SimFaults, SimSpec
 from hal.sim.kinematics import DifferentialDrive, PoseTuple
 from hal.sim.lighting import NEUTRAL, Multipliers
 from hal.sim.world import World
-from missions.schema import SimFaults, SimSpec
 
 #: A missed patch is hidden while the camera centre is this close to its centre: farther
 #: than the camera can see it from, nearer than half the spacing of patches on a loop.

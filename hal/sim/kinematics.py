@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from missions.schema import SimDrive
+from hal.sim.config import SimDrive
 
 WHEEL_SEPARATION_M = 0.287
 WHEEL_RADIUS_M = 0.033

@@ -21,7 +21,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from missions.schema import Lighting, LightingStep
+from hal.sim.config import Lighting, LightingStep
 
 Multipliers = tuple[float, float, float]
 NEUTRAL: Multipliers = (1.0, 1.0, 1.0)

@@ -11,9 +11,9 @@ import math
 import cv2
 import numpy as np
 
+from hal.errors import ConfigError
+from hal.sim.config import GeneratedWorld, SimSpec
 from hal.sim.world import Patch, World
-from missions.errors import MissionError
-from missions.schema import GeneratedWorld, SimSpec
 
 PATH_STEP_M = 0.01
 CURVE_CLEARANCE_M = 0.05  # extra distance between a patch edge and a curve
@@ -99,7 +99,7 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
     g = sim.world
     assert isinstance(g, GeneratedWorld)
     if 2 * g.corner_radius_m > min(g.width_m, g.height_m) + 1e-9:
-        raise MissionError(
+        raise ConfigError(
             f"expected corner_radius_m <= {min(g.width_m, g.height_m) / 2:g} (half the loop's smaller side), "
             f"found {g.corner_radius_m:g}",
             where=where,
@@ -114,7 +114,7 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
         ahead = np.mod(np.roll(centres, -1) - centres, loop.total)
         gaps = np.where(ahead > 0, ahead, loop.total) - g.patch_length_m
     if gaps.min() < MIN_GAP_M:
-        raise MissionError(
+        raise ConfigError(
             f"{n} patches of {g.patch_length_m:g} m do not fit on the straights of a {g.width_m:g} x {g.height_m:g} m "
             f"loop (corner radius {g.corner_radius_m:g} m): expected gaps of at least {MIN_GAP_M} m between patches, "
             f"found {max(gaps.min(), 0.0):.2f} m; enlarge the loop or shorten the patches",

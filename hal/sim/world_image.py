@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hal.errors import ConfigError
+from hal.sim.config import ImageWorld, SimSpec
 from hal.sim.world import Patch, World
 from hal.sim.world_generated import blur_edges
-from missions.errors import MissionError
-from missions.schema import ImageWorld, SimSpec
 
 MIN_PATCH_M2 = 0.02  # saturated blobs smaller than this are specks, not patches
 MIN_TAPE_M2 = 0.002  # dark bits smaller than this are dirt, not tape
@@ -43,7 +43,7 @@ def read_rgb(path: pathlib.Path, where: str) -> np.ndarray:
     image = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
     if image is None:
         found = "a file that is not a readable image" if path.exists() else "no such file"
-        raise MissionError(f"expected a floor image at {path}, found {found}", where=where, field="sim.world.image")
+        raise ConfigError(f"expected a floor image at {path}, found {found}", where=where, field="sim.world.image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
@@ -52,7 +52,7 @@ def scale(shape: tuple[int, ...], size_m: list[float], where: str) -> float:
     h, w = shape[:2]
     mx, my = size_m[0] / w, size_m[1] / h
     if abs(mx / my - 1.0) > 0.02:
-        raise MissionError(
+        raise ConfigError(
             f"expected [width, height] in the image's aspect ratio {w}x{h} px ({w / h:.3f}), found "
             f"{size_m[0]:g} x {size_m[1]:g} m ({size_m[0] / size_m[1]:.3f}): pixels would be "
             f"{mx * 1000:.2f} x {my * 1000:.2f} mm",
@@ -133,7 +133,7 @@ class TapeTracer:
         normal = np.array([-math.sin(heading), math.cos(heading)])
         hit = self.centre(start, normal, START_SEARCH_M, any_width=True)
         if hit is None:
-            raise MissionError(
+            raise ConfigError(
                 f"expected the start ({start[0]:.3f}, {start[1]:.3f}) m on the tape, found no tape within "
                 f"{START_SEARCH_M * 100:.0f} cm across heading {math.degrees(heading):.0f} deg",
                 where=where,
@@ -161,7 +161,7 @@ class TapeTracer:
                     theta, kappa = _entry_heading(pts, theta)
                 hidden += STEP_M
                 if hidden > MAX_HIDDEN_M:
-                    raise MissionError(
+                    raise ConfigError(
                         f"lost the tape at ({q[0]:.2f}, {q[1]:.2f}) m, {travelled:.2f} m from the start: expected "
                         "a closed tape loop through the start",
                         where=where,
@@ -179,7 +179,7 @@ class TapeTracer:
                 for i0, i1 in bridges:
                     _bridge(path, i0, i1)
                 return _smooth(path)
-        raise MissionError(
+        raise ConfigError(
             f"expected the tape traced from the start to close into a loop, found no return to the start within "
             f"{max_len:.0f} m",
             where=where,
@@ -280,7 +280,7 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
     start = np.array([spec.start.x_m, spec.start.y_m])
     half_w, half_h = w * mpp / 2, h * mpp / 2
     if abs(start[0]) > half_w or abs(start[1]) > half_h:
-        raise MissionError(
+        raise ConfigError(
             f"expected a start inside the {2 * half_w:g} x {2 * half_h:g} m image (origin at its centre), "
             f"found ({start[0]:g}, {start[1]:g})",
             where=where,
@@ -305,7 +305,7 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
     along.sort(key=lambda a: a[0])
     n = len(offices)
     if len(along) != n:
-        raise MissionError(
+        raise ConfigError(
             f"found {len(along)} patches along the line, the map has {n} offices ({path_img})",
             where=where,
             field="sim.world.image",
@@ -323,7 +323,7 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
         hue = blob_hue(rgb, mask)
         seen = nearest_colour(hue, sim.palette, names)
         if seen != offices[office]:
-            raise MissionError(
+            raise ConfigError(
                 f"patch {k + 1} along the line from the start (office {office}) at ({xy[0]:.2f}, {xy[1]:.2f}) m "
                 f"looks '{seen}' (hue {hue:.0f} deg), expected the map's '{offices[office]}'",
                 where=where,

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import pathlib
 
+from hal.errors import ConfigError
+from hal.sim.config import GeneratedWorld, SimSpec
 from hal.sim.world import World
 from hal.sim.world_generated import generated_world
 from hal.sim.world_image import image_world
-from missions.errors import MissionError
-from missions.schema import GeneratedWorld, SimSpec
 
 
 def check_palette(offices: list[str], palette: dict[str, list[float]], where: str = "") -> None:
@@ -20,7 +20,7 @@ def check_palette(offices: list[str], palette: dict[str, list[float]], where: st
     needed = ["floor", "line", *dict.fromkeys(offices)]
     missing = [name for name in needed if name not in palette]
     if missing:
-        raise MissionError(
+        raise ConfigError(
             f"expected an RGB for {', '.join(repr(m) for m in missing)}; the palette has "
             f"{', '.join(sorted(palette)) or 'nothing'} (it needs floor, line and every map colour)",
             where=where,
@@ -33,9 +33,9 @@ def build_world(
 ) -> World:
     """The world for `offices` (colour names in driving order), starting before office `start_before`."""
     if not offices:
-        raise MissionError("expected at least one office, found none", where=mission_file, field="map.offices")
+        raise ConfigError("expected at least one office, found none", where=mission_file, field="map.offices")
     if not 0 <= start_before < len(offices):
-        raise MissionError(
+        raise ConfigError(
             f"expected an office index 0..{len(offices) - 1}, found {start_before}",
             where=mission_file,
             field="map.start_before",

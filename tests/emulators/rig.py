@@ -9,7 +9,7 @@ from typing import Any, Callable
 import cv2
 import numpy as np
 
-from missions.schema import RobotSpec
+from hal.config import RobotSpec
 
 TICK_S = 0.05
 

@@ -1,4 +1,4 @@
-"""The device side of Protocol 2.0, written independently of hal.dynamixel on purpose."""
+"""The device side of Protocol 2.0, written independently of hal.real.dynamixel on purpose."""
 
 from __future__ import annotations
 

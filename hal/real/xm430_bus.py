@@ -13,9 +13,9 @@ import math
 import struct
 from dataclasses import dataclass
 
-from hal.dynamixel.link import DynamixelLink
-from hal.dynamixel.protocol import pack_int
-from missions.errors import DeviceError
+from hal.errors import DeviceError
+from hal.real.dynamixel.link import DynamixelLink
+from hal.real.dynamixel.protocol import pack_int
 
 XM430_W210_MODEL = 1030
 MODEL_NAMES = {1030: "XM430-W210", 1060: "XL430-W250", 1020: "XM430-W350"}

@@ -12,14 +12,25 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from hal.capture import Capture, libcamera_pipeline
-from hal.dynamixel.link import DynamixelLink
-from hal.opencr import OPENCR_ID, WAFFLE_MODELS, OpenCR
-from hal.xm430_bus import (MODEL_NAMES, VELOCITY_MODE, XM430_W210_MODEL, XM430Pair, describe_hardware_error,
-                            firmware_problem)
-from missions.errors import CameraError, CommunicationError, DeviceError, MissionRunnerError
+from hal.config import RobotSpec
+from hal.real.capture import Capture, libcamera_pipeline
+from hal.real.dynamixel.link import DynamixelLink
+from hal.real.opencr import OPENCR_ID, WAFFLE_MODELS, OpenCR
+from hal.real.xm430_bus import (
+    MODEL_NAMES,
+    VELOCITY_MODE,
+    XM430_W210_MODEL,
+    XM430Pair,
+    describe_hardware_error,
+    firmware_problem,
+)
+from missions.errors import (
+    CameraError,
+    CommunicationError,
+    DeviceError,
+    MissionRunnerError,
+)
 from missions.loader import LoadedMission
-from missions.schema import RobotSpec
 from perception.lift import GRAVITY
 
 OK, FAIL, SKIP = "ok", "FAIL", "skip"

@@ -14,8 +14,8 @@ import struct
 from dataclasses import dataclass
 from typing import Iterable, Mapping
 
-from hal.dynamixel.crc import crc16
-from hal.dynamixel.errors import CorruptPacket, HardwareAlert, StatusError
+from hal.real.dynamixel.crc import crc16
+from hal.real.dynamixel.errors import CorruptPacket, HardwareAlert, StatusError
 
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE

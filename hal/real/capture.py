@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from hal.base import Frame
-from missions.errors import CameraError
+from hal.errors import CameraError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 

@@ -30,7 +30,8 @@ from missions.errors import RunLogError, UsageError
 from missions.loader import LoadedMission, load_mission, load_mission_text
 from missions.telemetry import channels as ch
 from missions.telemetry.reader import LoggedRun, read_log
-from perception.colour import NOTHING, make_classifier, read_colour
+from perception.classifiers import make_classifier
+from perception.colour import NOTHING, read_colour
 from perception.line import detect_line
 
 Status = py_trees.common.Status
@@ -254,7 +255,7 @@ class _Replayer:
     def __init__(self, mission: LoadedMission, frames: dict[int, dict[str, Any]] | None) -> None:
         self.spec = mission.spec
         self.frames = frames
-        self.classifier = make_classifier(mission.spec.colours)
+        self.classifier = make_classifier(mission.colour_spec)
         self.state = new_state(mission)
         self.clock = _LogClock()
         self.branch = _read_patch_branch(compile_mission(mission).root)

@@ -11,19 +11,25 @@ command watchdog stops it sooner, and even while heartbeats still flow.
 
 from __future__ import annotations
 
+from hal.backends import BuildRequest
 from hal.base import Imu
-from hal.capture import Capture
-from hal.diffdrive import WheelOdometry, WheelSample, XM430_VELOCITY_LIMIT, limit_wheels
-from hal.opencr import (
+from hal.config import RobotSpec
+from hal.errors import DeviceError
+from hal.real.capture import Capture
+from hal.real.diffdrive import (
+    XM430_VELOCITY_LIMIT,
+    WheelOdometry,
+    WheelSample,
+    limit_wheels,
+)
+from hal.real.opencr import (
     FIRMWARE_VELOCITY_CONSTANT,
     WAFFLE_MODELS,
     OpenCR,
     OpenCRInfo,
     command_units,
 )
-from hal.robot import RealRobot
-from missions.errors import DeviceError
-from missions.schema import RobotSpec
+from hal.real.robot import RealRobot, open_capture
 
 POLL_PERIOD_S = 0.05  # turtlebot3_node polls the sensor block every 50 ms
 
@@ -114,3 +120,8 @@ class TurtleBotBackend(RealRobot):
 
     def _torque_off(self) -> None:
         self.opencr.set_torque(False)
+
+
+def build(request: BuildRequest) -> TurtleBotBackend:
+    """The backend table's builder (hal/backends.py)."""
+    return TurtleBotBackend(request.robot, open_capture(request), port=request.port)

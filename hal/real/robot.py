@@ -20,14 +20,17 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 from hal.base import Backend, Frame, Odometry
-from hal.capture import Capture
-from hal.dynamixel.link import DynamixelLink
-from hal.watchdog import CommandWatchdog
-from missions.errors import BackendError, CommunicationError
-from missions.schema import Reconnect, RobotSpec
+from hal.real.capture import Capture
+
+if TYPE_CHECKING:
+    from hal.backends import BuildRequest
+from hal.config import Reconnect, RobotSpec
+from hal.errors import BackendError, CommunicationError
+from hal.real.dynamixel.link import DynamixelLink
+from hal.real.watchdog import CommandWatchdog
 
 
 def robot_link(spec: RobotSpec, port: str) -> DynamixelLink:
@@ -262,3 +265,12 @@ def _signals_deferred() -> Iterator[None]:
             signal.signal(sig, handler)
         if pending:
             signal.raise_signal(pending[0])
+
+
+def open_capture(request: "BuildRequest") -> Capture:
+    """The robot's camera as the mission's ``robot.camera`` says (``request.camera`` overrides the source)."""
+    from hal.real.capture import resolve_source
+
+    cam = request.robot.camera
+    source = request.camera if request.camera is not None else resolve_source(cam.source, request.base_dir)
+    return Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s, loop=cam.loop)

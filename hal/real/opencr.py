@@ -11,9 +11,9 @@ import math
 import struct
 from dataclasses import dataclass
 
-from hal.diffdrive import WHEEL_SEPARATION_M, XM430_VELOCITY_LIMIT
-from hal.dynamixel.link import DynamixelLink
-from missions.errors import DeviceError
+from hal.errors import DeviceError
+from hal.real.diffdrive import WHEEL_SEPARATION_M, XM430_VELOCITY_LIMIT
+from hal.real.dynamixel.link import DynamixelLink
 
 OPENCR_ID = 200
 OPENCR_MODEL = 0x5000

@@ -23,9 +23,8 @@ import yaml
 
 from behaviours.perceive import Perceive
 from behaviours.state import MissionState
-from hal.sim.backend import SimBackend
-from hal.sim.worlds import build_world
-from missions.compiler import new_state
+from missions.backends import open_backend
+from missions.compiler import new_state, node
 from missions.loader import LoadedMission, load_mission, load_mission_text
 
 Status = py_trees.common.Status
@@ -46,13 +45,10 @@ class SimRig:
 
     def __init__(self, mission: LoadedMission, *, seed: int = 1) -> None:
         self.mission = mission
-        world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir,
-                            mission_file=str(mission.path))
-        self.hal = SimBackend(world, mission.spec.sim, seed=seed)
+        self.hal = open_backend(mission, name="sim", seed=seed)
         self.state: MissionState = new_state(mission)
         self.period = 1.0 / mission.spec.runner.tick_hz
-        spec = mission.spec
-        self.perceive = Perceive("Perceive", spec.perception.line, spec.perception.colour, spec.colours)
+        self.perceive = node(mission, "Perceive", "Perceive")  # the compiler's own, safety checks included
         self.ticks = 0
         self.hal.start()
         self.perceive.setup(hal=self.hal, state=self.state)
@@ -71,8 +67,8 @@ class SimRig:
         return self.hal.world
 
     def setup(self, behaviour: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
-        for node in behaviour.iterate():
-            node.setup(hal=self.hal, state=self.state)
+        for each in behaviour.iterate():
+            each.setup(hal=self.hal, state=self.state)
         return behaviour
 
     def tick(self, behaviour: py_trees.behaviour.Behaviour) -> Status:

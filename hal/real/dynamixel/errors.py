@@ -1,13 +1,13 @@
 """Protocol-level failures, as members of the product's error hierarchy.
 
 Transport trouble (timeouts, corrupt packets, a vanished port) is a
-:class:`~missions.errors.CommunicationError`: worth a retry or a reconnect. A device that
-answers with an error is a :class:`~missions.errors.DeviceError`: retrying will not help.
+:class:`~hal.errors.CommunicationError`: worth a retry or a reconnect. A device that
+answers with an error is a :class:`~hal.errors.DeviceError`: retrying will not help.
 """
 
 from __future__ import annotations
 
-from missions.errors import CommunicationError, DeviceError
+from hal.errors import CommunicationError, DeviceError
 
 
 class PacketTimeout(CommunicationError):

@@ -17,8 +17,9 @@ from typing import Any, Callable, Iterable, Mapping
 
 import serial
 
-from hal.dynamixel.errors import CorruptPacket, PacketTimeout, PortLost
-from hal.dynamixel.protocol import (
+from hal.errors import CommunicationError
+from hal.real.dynamixel.errors import CorruptPacket, PacketTimeout, PortLost
+from hal.real.dynamixel.protocol import (
     BROADCAST_ID,
     Instruction,
     Packet,
@@ -32,7 +33,6 @@ from hal.dynamixel.protocol import (
     unpack_int,
     write_params,
 )
-from missions.errors import CommunicationError
 
 SerialFactory = Callable[..., Any]
 

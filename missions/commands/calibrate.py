@@ -18,18 +18,23 @@ import cv2
 import numpy as np
 import py_trees
 
-from behaviours.conditions import CameraStale, OnPatch
-from behaviours.motion import CrossPatch, FollowLine, Halt
 from behaviours.record_lap import RecordLap
 from behaviours.state import PatchTracker
 from hal.base import Backend
+from hal.sim.config import Lighting
 from missions.calibration_file import calibration_data, write_calibration
-from missions.compiler import CompiledMission, new_state
+from missions.compiler import (
+    CompiledMission,
+    cross_branch,
+    new_state,
+    node,
+    stale_camera_guard,
+)
 from missions.errors import CalibrationError, MissionError
 from missions.loader import LoadedMission
 from missions.runner import RunResult, run_mission
-from missions.schema import CalibratedColours, Lighting
 from perception.calibration import Calibration, LapFrame, LapMismatch, calibrate_lap
+from perception.classifiers import LoadedCalibration
 from perception.lap import LapReader
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm")
@@ -52,14 +57,9 @@ class CalibrateResult:
 def lap_tree(mission: LoadedMission) -> CompiledMission:
     """Record frames while following the line and crossing patches, until the lap is complete."""
     spec = mission.spec
-    record = RecordLap("Record lap", spec.perception.line, spec.perception.colour, mission.n_offices,
-                       max_time_s=spec.stop_when.time_s or DEFAULT_LAP_LIMIT_S)
-    guard = py_trees.composites.Sequence("Stale camera guard", memory=False, children=[
-        CameraStale("Camera stale?", spec.safety.stale_frame_s), Halt("Wait for camera")])
-    cross = py_trees.composites.Sequence("Cross patch", memory=True, children=[
-        OnPatch("On patch?"), CrossPatch("Drive across", spec.crossing)])
+    record = node(mission, "RecordLap", "Record lap", max_time_s=spec.stop_when.time_s or DEFAULT_LAP_LIMIT_S)
     drive = py_trees.composites.Selector("Drive", memory=False, children=[
-        guard, cross, FollowLine("Follow line", spec.line_following)])
+        stale_camera_guard(mission), cross_branch(mission), node(mission, "FollowLine", "Follow line")])
     root = py_trees.composites.Sequence("Calibration lap", memory=False, children=[record, drive])
     return CompiledMission(mission, root)
 
@@ -68,8 +68,6 @@ def drive_lap(mission: LoadedMission, backend: Backend) -> tuple[list[LapFrame],
     """Drive one lap on ``backend`` (the robot stops at the end whatever happens)."""
     compiled = lap_tree(mission)
     state = dataclasses.replace(new_state(mission), targets=())
-    pd = mission.spec.patch_detection
-    state.tracker = PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames)
     result = run_mission(compiled, backend, state=state)
     record = compiled.root.children[0]
     assert isinstance(record, RecordLap)
@@ -161,9 +159,8 @@ def fit(mission: LoadedMission, frames: list[LapFrame]) -> Calibration:
 
 def default_output(mission: LoadedMission) -> Path:
     """The file the mission references, else calibration/<mission name>.yaml next to it."""
-    colours = mission.spec.colours
-    if isinstance(colours, CalibratedColours):
-        return Path(colours.calibration_path)
+    if isinstance(mission.colour_spec, LoadedCalibration):
+        return Path(mission.colour_spec.path)
     return mission.base_dir / "calibration" / f"{mission.path.stem}.yaml"
 
 
@@ -172,8 +169,8 @@ def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: 
     path = Path(out) if out is not None else default_output(mission)
     created = time.strftime("%Y-%m-%dT%H:%M:%S")
     data = calibration_data(cal, created=created, source=source, offices=list(mission.colours))
-    colours = mission.spec.colours
-    referenced = isinstance(colours, CalibratedColours) and Path(colours.calibration_path).resolve() == path.resolve()
+    loaded = mission.colour_spec
+    referenced = isinstance(loaded, LoadedCalibration) and Path(loaded.path).resolve() == path.resolve()
     try:
         reference = str(path.resolve().relative_to(mission.base_dir.resolve()))
     except ValueError:

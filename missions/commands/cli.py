@@ -1,7 +1,7 @@
 """Command line: ``run-mission`` and ``mission``. The one composition root.
 
-This is the only module that picks and constructs a concrete backend; everything below it
-gets the backend passed in. There is no silent fallback from the robot to the simulator.
+Backends come from hal's table by name (hal/backends.py, through missions/backends.py);
+everything below gets the backend passed in. There is no silent fallback from the robot to the simulator.
 """
 
 from __future__ import annotations
@@ -15,50 +15,29 @@ from typing import Any, Sequence
 
 from behaviours.state import MissionState
 from hal.base import Backend
-from missions.errors import (BackendNotAvailable, CameraError, CommunicationError, DeviceError, MissionRunnerError,
-                             UsageError)
+from missions.backends import open_backend
+from missions.commands.status_line import StatusLine
+from missions.errors import (
+    HANDLED,
+    CameraError,
+    CommunicationError,
+    DeviceError,
+    UsageError,
+)
 from missions.loader import LoadedMission, load_mission
 from missions.runner import Interrupted, RunResult, run_mission
-from missions.status_line import StatusLine
-
 
 # ------------------------------------------------------------------- backends
 
 
 def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime: bool,
                  port: str | None = None, camera: str | None = None) -> Backend:
-    """Construct the backend the mission names (or the simulator with --sim).
+    """The backend the mission names (or the simulator with --sim), from hal's backend table.
 
     ``port`` and ``camera`` override ``robot.port`` and ``robot.camera.source`` (real robots).
     """
-    name = "sim" if force_sim else mission.spec.robot.backend
-    if name == "sim":
-        from hal.sim.backend import SimBackend
-        from hal.sim.worlds import build_world
-
-        spec = mission.spec
-        world = build_world(list(mission.colours), mission.start_before, spec.sim, mission.base_dir,
-                            mission_file=mission.where("sim", "world"))
-        return SimBackend(world, spec.sim, seed=seed, realtime=realtime)
-    if name in ("turtlebot", "dynamixel"):
-        from hal.capture import Capture, resolve_source
-
-        robot = mission.spec.robot
-        cam = robot.camera
-        source = camera if camera is not None else resolve_source(cam.source, mission.base_dir)
-        capture = Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s,
-                          loop=cam.loop)
-        if name == "turtlebot":
-            from hal.turtlebot import TurtleBotBackend
-
-            return TurtleBotBackend(robot, capture, port=port)
-        from hal.xm430 import XM430Backend
-
-        return XM430Backend(robot, capture, port=port)
-    raise BackendNotAvailable(
-        f"{mission.where('robot', 'backend')}: robot.backend: the '{name}' backend is not in this build yet; "
-        "run with --sim to use the simulator"
-    )
+    return open_backend(mission, name="sim" if force_sim else None, seed=seed, realtime=realtime,
+                        port=port, camera=camera)
 
 
 # -------------------------------------------------------------------- progress
@@ -211,7 +190,7 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     except (CameraError, CommunicationError, DeviceError) as exc:  # from a real robot's devices
         print(f"run-mission: error: {exc}{_no_robot_hint(mission, backend)}", file=sys.stderr)
         return exc.exit_code
-    except MissionRunnerError as exc:
+    except HANDLED as exc:
         print(f"run-mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except (KeyboardInterrupt, Interrupted):
@@ -269,14 +248,14 @@ def _each_tick(*observers: Any) -> Any:
 
 def _replay(args: argparse.Namespace) -> int:
     """run-mission --replay RUN [--mission OTHER.yaml]: no driving; print the comparison."""
-    from missions.replay import replay_run
+    from missions.commands.replay import replay_run
 
     if args.mission and args.replay_mission:
         print("run-mission: error: give the replay's mission once (as MISSION or --mission), not both", file=sys.stderr)
         return 2
     try:
         result = replay_run(args.replay, args.replay_mission or args.mission, source=args.replay_from)
-    except MissionRunnerError as exc:
+    except HANDLED as exc:
         print(f"run-mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
     print(json.dumps(result.summary()) if args.json else result.text())
@@ -335,7 +314,7 @@ def mission_main(argv: Sequence[str] | None = None) -> int:
             return _doctor(args.file, args.port, args.camera)
         if args.command == "calibrate":
             return _calibrate(args.file, args.sim, args.seed, args.recording, args.out)
-    except MissionRunnerError as exc:
+    except HANDLED as exc:
         print(f"mission: error: {exc}", file=sys.stderr)
         return exc.exit_code
     raise UsageError(f"unknown command {args.command}")
@@ -345,8 +324,8 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
     """mission calibrate: one lap (driven here, or a recording) -> the calibration file; a report on stdout."""
     from pathlib import Path
 
-    from missions import calibrate as cal
-    from missions.calibrate import describe_lighting
+    from missions.commands import calibrate as cal
+    from missions.commands.calibrate import describe_lighting
 
     mission = load_mission(file, calibration_required=False)
     if recording is not None:
@@ -373,8 +352,8 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
 
 def _doctor(file: str, port: str | None, camera: str | None) -> int:
     """mission doctor: the hardware report on stdout; exit 0 when ready, 1 with problems."""
-    from hal.capture import resolve_source
-    from missions.doctor import run_doctor
+    from hal.real.capture import resolve_source
+    from missions.commands.doctor import run_doctor
 
     mission = load_mission(file)
     source = camera if camera is not None else resolve_source(mission.spec.robot.camera.source, mission.base_dir)
@@ -388,7 +367,7 @@ def _check(files: list[str]) -> int:
     for file in files:
         try:
             m = load_mission(file)
-        except MissionRunnerError as exc:
+        except HANDLED as exc:
             print(f"mission: error: {exc}", file=sys.stderr)
             status = max(status, exc.exit_code)
             continue
@@ -417,7 +396,7 @@ def _show(file: str, view: str | None = None) -> int:
 
 
 def _report_run(run: str, out: str | None) -> int:
-    from missions.report import make_report
+    from missions.commands.report import make_report
 
     report = make_report(run, out)
     print(report.summary)

@@ -9,8 +9,11 @@ Odometry integrates Present Position. No IMU here, so the heading comes from the
 
 from __future__ import annotations
 
-from hal.capture import Capture
-from hal.diffdrive import (
+from hal.backends import BuildRequest
+from hal.config import RobotSpec
+from hal.errors import DeviceError
+from hal.real.capture import Capture
+from hal.real.diffdrive import (
     LSB_PER_MPS,
     XM430_VELOCITY_LIMIT,
     WheelOdometry,
@@ -19,11 +22,14 @@ from hal.diffdrive import (
     limit_wheels,
     wheel_speeds,
 )
-from hal.dynamixel.errors import HardwareAlert
-from hal.robot import RealRobot
-from hal.xm430_bus import BUS_WATCHDOG_TRIPPED, XM430Pair, bus_watchdog_units, describe_hardware_error
-from missions.errors import DeviceError
-from missions.schema import RobotSpec
+from hal.real.dynamixel.errors import HardwareAlert
+from hal.real.robot import RealRobot, open_capture
+from hal.real.xm430_bus import (
+    BUS_WATCHDOG_TRIPPED,
+    XM430Pair,
+    bus_watchdog_units,
+    describe_hardware_error,
+)
 
 POLL_PERIOD_S = 0.05
 
@@ -113,3 +119,8 @@ class XM430Backend(RealRobot):
 
     def _torque_off(self) -> None:
         self.wheels.set_torque(False)
+
+
+def build(request: BuildRequest) -> XM430Backend:
+    """The backend table's builder (hal/backends.py)."""
+    return XM430Backend(request.robot, open_capture(request), port=request.port)

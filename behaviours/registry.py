@@ -1,0 +1,270 @@
+"""Every behaviour node type by name: its class, its settings, what it reads and writes.
+
+The compiler, the calibration lap and the test rig build nodes only through :func:`build`,
+so a node is configured the same way wherever it is used. A node type's settings are a
+pydantic model (its typed "ports" of static configuration, as BehaviorTree.CPP calls
+them); by default they come from one section of the mission (``section``), and a caller
+may override single fields (``params``). ``reads`` and ``writes`` are the run-state fields
+(:class:`behaviours.state.MissionState`) the node uses; ``tests/test_registry.py`` checks
+them against the code, and that every field has its documented writers.
+
+Adding a behaviour is one file (the class) plus one ``register(NodeType(...))`` line below
+(or in your own module, for a plug-in)::
+
+    register(NodeType("Beep", Beep, Params=BeepParams, reads=(), writes=("events",)))
+
+Why not py_trees' own ports registry (``py_trees.ports``): its ports carry run-time data
+through py_trees' process-global blackboard store and its registry is filled implicitly at
+class definition; our nodes take static, range-checked settings validated with located
+errors, and two runs in one process (tests, sweeps) must not share anything. The run
+state stays one explicit object per run (:mod:`behaviours.state`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Literal
+
+import py_trees
+from pydantic import BaseModel, ConfigDict, Field
+
+from behaviours.conditions import (
+    CameraStale,
+    DeliveryPending,
+    MissionDone,
+    NewPatch,
+    OnPatch,
+)
+from behaviours.config import (
+    Crossing,
+    DoubleCheck,
+    LiftDetection,
+    LineFollowing,
+    LineSearch,
+    StopWhen,
+)
+from behaviours.lifted import Lifted, WhileLifted
+from behaviours.localize import BayesUpdate, FinishDelivery
+from behaviours.localize import DoubleCheck as DoubleCheckNode
+from behaviours.motion import (
+    CrossPatch,
+    DriveFor,
+    FollowLine,
+    Halt,
+    OdometryTurn,
+    TimedTurn,
+)
+from behaviours.perceive import Perceive
+from behaviours.record_lap import RecordLap
+from behaviours.search import LineLost, SearchLine
+from localization.config import Localization
+
+Status = py_trees.common.Status
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What node settings default from: the mission's sections, handed down by the mission layer.
+
+    ``sections`` is the validated mission (missions.schema.Mission: ``.perception``,
+    ``.line_following``, ...); ``colour_spec`` the colour classifier's settings with any
+    calibration read; ``n_offices`` the map's size.
+    """
+
+    sections: Any
+    colour_spec: Any = None
+    n_offices: int = 0
+
+
+@dataclass(frozen=True)
+class NodeType:
+    """One registered node type. ``make(name, params, context)`` builds an instance."""
+
+    name: str
+    cls: type[py_trees.behaviour.Behaviour]
+    make: Callable[[str, Any, BuildContext], py_trees.behaviour.Behaviour]
+    Params: type[BaseModel] | None = None
+    section: str | None = None  # dotted mission path the settings default to
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+    summary: str = ""
+    condition: bool = False
+
+    def defaults(self, context: BuildContext) -> Any:
+        """The settings from the mission section (or the Params model's own defaults)."""
+        if self.section is not None:
+            value: Any = context.sections
+            for part in self.section.split("."):
+                value = getattr(value, part)
+            return value
+        return None
+
+
+_REGISTRY: dict[str, NodeType] = {}
+
+
+def register(node_type: NodeType) -> NodeType:
+    if node_type.name in _REGISTRY and _REGISTRY[node_type.name] is not node_type:
+        raise ValueError(f"node type '{node_type.name}' is already registered")
+    _REGISTRY[node_type.name] = node_type
+    return node_type
+
+
+def node_types() -> dict[str, NodeType]:
+    return dict(_REGISTRY)
+
+
+def node_type(name: str) -> NodeType:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown node type '{name}'; expected one of {', '.join(sorted(_REGISTRY))}") from None
+
+
+def settings(type_name: str, context: BuildContext, params: dict[str, Any] | None = None) -> Any:
+    """The node's settings: the mission section's (or the model's defaults), with ``params`` applied.
+
+    Raises pydantic.ValidationError for a bad parameter (the mission layer locates it).
+    """
+    nt = node_type(type_name)
+    base = nt.defaults(context)
+    if nt.Params is None:
+        if params:
+            raise ValueError(f"{type_name} takes no parameters")
+        return base
+    if base is None:
+        return nt.Params.model_validate(params or {})
+    if not params:
+        return base
+    merged = {**base.model_dump(), **params}
+    return nt.Params.model_validate(merged)
+
+
+def build(type_name: str, name: str, context: BuildContext, params: dict[str, Any] | None = None,
+          ) -> py_trees.behaviour.Behaviour:
+    """A new node of ``type_name`` called ``name``, configured from ``context`` and ``params``."""
+    nt = node_type(type_name)
+    return nt.make(name, settings(type_name, context, params), context)
+
+
+# ---------------------------------------------------------------- parameters
+
+
+class DriveParams(_Params):
+    speed: float = Field(0.0, ge=-0.26, le=0.26, description="Forward speed, m/s (0: stand still).")
+    s: float = Field(ge=0.0, description="How long, seconds of the HAL clock.")
+
+
+class TurnParams(_Params):
+    deg: float = Field(ge=-360.0, le=360.0, description="Angle, degrees, counter-clockwise positive.")
+    rate: float = Field(1.2, gt=0.0, le=1.82, description="Turn rate, rad/s.")
+
+
+class HaltParams(_Params):
+    status: Literal["running", "success"] = Field("running", description="Hold still (running) or succeed once.")
+
+
+class DurationParams(_Params):
+    s: float = Field(gt=0.0, description="Seconds.")
+
+
+class RecordLapParams(_Params):
+    max_time_s: float = Field(gt=0.0, description="Fail the lap after this long.")
+    rate: float = Field(0.05, gt=0.0, le=1.0, description="Floor and tape tracking rate.")
+
+
+def _perceive(name: str, _: Any, c: BuildContext) -> Perceive:
+    s = c.sections
+    return Perceive(name, s.perception.line, s.perception.colour, c.colour_spec, safety=s.safety)
+
+
+def _record_lap(name: str, p: RecordLapParams, c: BuildContext) -> RecordLap:
+    s = c.sections
+    return RecordLap(name, s.perception.line, s.perception.colour, c.n_offices, max_time_s=p.max_time_s, rate=p.rate)
+
+
+_STATUS = {"running": Status.RUNNING, "success": Status.SUCCESS}
+
+_FRAME = ("frame", "frame_age", "new_frame", "line")
+_PERCEIVED = (*_FRAME, "reading_rgb", "colour", "colour_distance", "colour_fit", "line_seen", "tracker")
+
+# ------------------------------------------------------------ the node types
+
+register(NodeType("Perceive", Perceive, _perceive, reads=("pending", "searching", "lifted", "tracker"),
+                  writes=(*_PERCEIVED, "line_lost_crossing", "events"),
+                  summary="newest frame -> line position, colour class, patch episodes"))
+register(NodeType("RecordLap", RecordLap, _record_lap, RecordLapParams,
+                  reads=("tracker", "finished"), writes=(*_FRAME, "tracker", "finished", "failure", "events"),
+                  summary="a calibration lap's Perceive: patches far from floor and tape, every frame recorded"))
+register(NodeType("CameraStale", CameraStale, lambda n, p, c: CameraStale(n, p), section="safety.stale_frame_s",
+                  reads=("frame_age",), writes=("events",), condition=True,
+                  summary="the newest frame is older than safety.stale_frame_s"))
+register(NodeType("MissionDone", MissionDone, lambda n, p, c: MissionDone(n, p), StopWhen, "stop_when",
+                  reads=("pending", "deliveries", "updates", "targets", "n_offices"), writes=("finished",),
+                  condition=True, summary="stop_when holds"))
+register(NodeType("DeliveryPending", DeliveryPending, lambda n, p, c: DeliveryPending(n), reads=("pending",),
+                  condition=True, summary="a delivery was decided"))
+register(NodeType("NewPatch", NewPatch, lambda n, p, c: NewPatch(n), reads=("tracker",), condition=True,
+                  summary="on a patch not read yet"))
+register(NodeType("OnPatch", OnPatch, lambda n, p, c: OnPatch(n), reads=("tracker",), condition=True,
+                  summary="on a patch"))
+register(NodeType("LineLost", LineLost, lambda n, p, c: LineLost(n, p), section="line_following.lost_line.timeout_s",
+                  reads=("tracker", "pending", "line_lost_crossing", "line_seen"), condition=True,
+                  summary="no frame has shown the line for lost_line.timeout_s"))
+register(NodeType("Lifted", Lifted, lambda n, p, c: Lifted(n, p), LiftDetection, "safety.lift",
+                  writes=("lifted", "events"), condition=True, summary="the IMU says the robot is off the floor"))
+register(NodeType("WhileLifted", WhileLifted, lambda n, p, c: WhileLifted(n), reads=("tracker", "pending", "updates"),
+                  writes=("lifted", "pending", "filter", "updates_at_lift", "line_seen", "line_lost_crossing",
+                          "tracker", "events"),
+                  summary="wheels at zero; the belief, a pending delivery and the last line sighting go"))
+register(NodeType("FollowLine", FollowLine, lambda n, p, c: FollowLine(n, p), LineFollowing, "line_following",
+                  reads=("new_frame", "line", "frame"), writes=("failure", "events"),
+                  summary="P/PD/PID on the line position"))
+register(NodeType("CrossPatch", CrossPatch, lambda n, p, c: CrossPatch(n, p), Crossing, "crossing",
+                  reads=("tracker", "line", "line_seen"), writes=("failure", "line_seen", "line_lost_crossing", "events"),
+                  summary="straight across a patch until the tape is back"))
+register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p), LineSearch,
+                  "line_following.lost_line.search", reads=("line_lost_crossing", "line_seen", "line", "frame"),
+                  writes=("line_lost_crossing", "searching", "search_moved", "failure", "events"),
+                  summary="back up, sweep, drive on"))
+register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNode(n, p), DoubleCheck, "double_check",
+                  reads=("new_frame", "colour"), writes=("last_checked_colour", "tracker", "events"),
+                  summary="creep, then a majority of fresh readings"))
+register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p), Localization, "localization",
+                  reads=("last_checked_colour", "search_moved", "updates_at_lift", "deliveries", "targets"),
+                  writes=("tracker", "filter", "search_moved", "updates", "pending", "events"),
+                  summary="Bayes predict + update; queue a delivery if sure at a target"))
+register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
+                  writes=("pending", "deliveries", "events"), summary="mark the pending delivery done"))
+register(NodeType("Halt", Halt, lambda n, p, c: Halt(n, _STATUS[p.status]), HaltParams,
+                  summary="wheels at zero"))
+register(NodeType("DriveFor", DriveFor, lambda n, p, c: DriveFor(n, p.speed, p.s), DriveParams,
+                  summary="drive straight for a time"))
+register(NodeType("TimedTurn", TimedTurn, lambda n, p, c: TimedTurn(n, math.radians(p.deg), p.rate), TurnParams,
+                  summary="turn in place for angle / rate seconds"))
+register(NodeType("OdometryTurn", OdometryTurn, lambda n, p, c: OdometryTurn(n, math.radians(p.deg), p.rate),
+                  TurnParams, reads=("pending",), writes=("pending",),
+                  summary="turn in place to an angle from the delivery's start heading"))
+
+
+@dataclass
+class NodeUse:
+    """Reads and writes per run-state field over a set of node types (for docs and checks)."""
+
+    readers: dict[str, list[str]] = field(default_factory=dict)
+    writers: dict[str, list[str]] = field(default_factory=dict)
+
+
+def state_use() -> NodeUse:
+    use = NodeUse()
+    for nt in _REGISTRY.values():
+        for f in nt.reads:
+            use.readers.setdefault(f, []).append(nt.name)
+        for f in nt.writes:
+            use.writers.setdefault(f, []).append(nt.name)
+    return use

@@ -1,0 +1,206 @@
+"""Settings of the simulator: world, palette, light, camera, drive, faults.
+
+The mission file's ``sim`` section; composed by missions/schema.py.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
+
+Channel = Annotated[float, Field(ge=0.0, le=255.0)]
+RGB = Annotated[list[Channel], Field(min_length=3, max_length=3, description="[R, G, B], 0-255")]
+Positive = Annotated[float, Field(gt=0.0)]
+Cast = Annotated[
+    list[Annotated[float, Field(gt=0.0, le=4.0)]],
+    Field(min_length=3, max_length=3, description="[R, G, B] multipliers, 1 = neutral"),
+]
+NonNegative = Annotated[float, Field(ge=0.0)]
+
+
+class Strict(BaseModel):
+    """Unknown keys are errors (a typo is never silently ignored); settings never change once read."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GeneratedWorld(Strict):
+    kind: Literal["generated"] = Field("generated", description="A rounded-rectangle tape loop built from the map.")
+    width_m: Annotated[float, Field(gt=0.5, le=50.0)] = Field(5.0, description="Loop width (tape centreline).")
+    height_m: Annotated[float, Field(gt=0.5, le=50.0)] = Field(3.0, description="Loop height (tape centreline).")
+    corner_radius_m: Annotated[float, Field(gt=0.05, le=10.0)] = Field(0.6, description="Radius of the curves.")
+    line_width_m: Annotated[float, Field(gt=0.005, le=0.2)] = Field(0.05, description="Tape width.")
+    patch_length_m: Annotated[float, Field(gt=0.05, le=2.0)] = Field(0.4, description="Patch size along the line.")
+    patch_width_m: Annotated[float, Field(gt=0.05, le=2.0)] = Field(0.5, description="Patch size across the line.")
+    margin_m: NonNegative = Field(0.6, description="Floor around the loop.")
+    resolution_m: Annotated[float, Field(gt=0.0005, le=0.05)] = Field(0.004, description="Floor image metres per pixel.")
+
+
+class StartPose(Strict):
+    x_m: float = Field(description="Metres right of the image centre.")
+    y_m: float = Field(description="Metres above the image centre.")
+    heading_deg: float = Field(description="Heading, 0 along +x, counter-clockwise positive.")
+
+
+class ImageWorld(Strict):
+    kind: Literal["image"] = Field("image", description="A world read from a top-down floor image.")
+    image: str = Field(description="Floor image path, relative to the mission file.")
+    size_m: Annotated[list[Positive], Field(min_length=2, max_length=2)] = Field(
+        description="[width, height] of the image in metres."
+    )
+    start: StartPose = Field(description="Where the robot starts (origin at the image centre, y up).")
+
+
+def _world_kind(value: Any) -> str:
+    if isinstance(value, dict):
+        return str(value.get("kind") or ("image" if "image" in value else "generated"))
+    return str(getattr(value, "kind", "generated"))
+
+
+WorldSpec = Annotated[
+    Union[Annotated[GeneratedWorld, Tag("generated")], Annotated[ImageWorld, Tag("image")]],
+    Discriminator(_world_kind),
+]
+
+
+LightingPreset = Literal["neutral", "sunny", "cloudy", "night", "fluorescent"]
+PRESET_HELP = (
+    "A named room light (neutral: the light the palette describes; sunny: bright with glare; cloudy: dim "
+    "and bluish; night: dim, warm lamps, long exposure; fluorescent: greenish with 100 Hz flicker)"
+)
+
+
+class LightingStep(Strict):
+    at_s: NonNegative = Field(description="Simulated time of the change.")
+    preset: LightingPreset | None = Field(
+        None, description=f"{PRESET_HELP} to switch to; gain and cast then scale it (unset: keep the current one)."
+    )
+    gain: Positive = Field(1.0, description="Overall brightness gain from then on (times the preset's).")
+    cast: Cast | None = Field(None, description="Per-channel colour cast multipliers from then on (None = keep).")
+    ramp_s: NonNegative = Field(0.0, description="Blend to the new lighting over this many seconds (0 = a step).")
+
+
+class Lighting(Strict):
+    preset: LightingPreset | None = Field(
+        None, description=f"{PRESET_HELP} at the start; gain and cast scale it (unset: neutral, no blur)."
+    )
+    gain: Positive = Field(1.0, description="Overall brightness gain at the start.")
+    cast: Cast = Field([1.0, 1.0, 1.0], description="Per-channel colour cast multipliers at the start.")
+    changes: list[LightingStep] = Field([], description="Lighting changes over time.")
+
+
+class SimCamera(Strict):
+    x_m: float = Field(0.13, description="Camera ahead of the wheel axle.")
+    z_m: Positive = Field(0.09, description="Camera height above the floor.")
+    pitch_deg: Annotated[float, Field(gt=10.0, le=90.0)] = Field(90.0, description="Tilt below horizontal (90 = straight down).")
+    width: Annotated[int, Field(ge=16, le=4096)] = Field(640, description="Image width, pixels.")
+    height: Annotated[int, Field(ge=16, le=4096)] = Field(480, description="Image height, pixels.")
+    hfov_deg: Annotated[float, Field(gt=5.0, lt=170.0)] = Field(86.0, description="Horizontal field of view.")
+    fps: Annotated[float, Field(gt=0.0, le=240.0)] = Field(30.0, description="Frame rate.")
+    vignetting: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
+        0.0, description="Share of the brightness lost in the image corners (lens fall-off; 0 = none)."
+    )
+
+
+class SimDrive(Strict):
+    max_linear: Positive = Field(0.26, description="Waffle Pi top speed, m/s.")
+    max_angular: Positive = Field(1.82, description="Waffle Pi top turn rate, rad/s.")
+    motor_tau_s: NonNegative = Field(0.1, description="First-order motor lag time constant.")
+    wheel_noise: NonNegative = Field(0.02, description="Relative speed noise of the wheels (slip).")
+
+
+class CameraDropout(Strict):
+    at_s: NonNegative = Field(description="Simulated time the camera stops delivering frames.")
+    duration_s: Positive = Field(description="How long no frames arrive.")
+
+
+class FrozenFrames(Strict):
+    at_s: NonNegative = Field(description="Simulated time the camera starts repeating its last image.")
+    duration_s: Positive = Field(description="How long frames keep coming (new stamps) with that same image.")
+
+
+class CorruptedFrames(Strict):
+    at_s: NonNegative = Field(description="Simulated time corrupted frames start.")
+    duration_s: Positive = Field(description="How long every frame is corrupted.")
+    rows: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.5, description="Share of each frame's rows, in one band at a random place, replaced by random bytes."
+    )
+
+
+class LightingFault(Strict):
+    at_s: NonNegative = Field(description="Simulated time of the sudden change (a light switched off, the sun out).")
+    duration_s: Positive | None = Field(None, description="How long it lasts (unset: to the end).")
+    gain: Annotated[float, Field(gt=0.0, le=4.0)] = Field(1.0, description="Brightness multiplier on top of `sim.lighting`.")
+    cast: Cast = Field([1.0, 1.0, 1.0], description="Per-channel multipliers on top of `sim.lighting`.")
+
+
+class MissedPatch(Strict):
+    office: Annotated[int, Field(ge=0)] = Field(description="Office index whose patch the camera does not see.")
+    passes: list[Annotated[int, Field(ge=1)]] = Field(
+        [1], min_length=1, description="On which passes over it (1 = the first time the robot gets there)."
+    )
+
+
+class FalsePatch(Strict):
+    after_office: Annotated[int, Field(ge=0)] = Field(description="The stain lies between this office and the next.")
+    at: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(0.5, description="Where between them, 0..1 along the tape.")
+    colour: str = Field(description="Palette colour of the stain (e.g. a map colour: it reads as a patch).")
+    length_m: Annotated[float, Field(gt=0.01, le=1.0)] = Field(0.25, description="Stain size along the tape.")
+    width_m: Annotated[float, Field(gt=0.01, le=1.0)] = Field(0.35, description="Stain size across the tape.")
+
+
+class Kidnap(Strict):
+    at_s: NonNegative = Field(description="Simulated time the robot is lifted and put down elsewhere.")
+    to_office: Annotated[int, Field(ge=0)] = Field(description="It is put down on the tape before this office.")
+    before_m: Annotated[float, Field(gt=0.0, le=5.0)] = Field(
+        0.5, description="How far before that office's patch centre, along the tape, heading along it."
+    )
+    lift_s: NonNegative = Field(
+        1.5, description="How long it is in the air: the wheels spin freely (odometry counts, the robot stays put) "
+        "and the IMU feels the tilt and the lift. 0: an instant teleport that no sensor notices."
+    )
+    tilt_deg: Annotated[float, Field(ge=0.0, le=90.0)] = Field(15.0, description="Body tilt while in the air.")
+
+
+class WheelSlip(Strict):
+    at_s: NonNegative = Field(description="Simulated time the burst starts (a wet or dusty stretch of floor).")
+    duration_s: Positive = Field(description="How long it lasts.")
+    left: Annotated[float, Field(ge=-1.0, le=1.0)] = Field(
+        0.0, description="Extra relative slip of the left wheel (-0.5: it moves the robot half as far as it turns)."
+    )
+    right: Annotated[float, Field(ge=-1.0, le=1.0)] = Field(0.0, description="Extra relative slip of the right wheel.")
+
+
+class LineGap(Strict):
+    after_office: Annotated[int, Field(ge=0)] = Field(description="The gap lies between this office and the next.")
+    at: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(0.5, description="Where between them, 0..1 along the tape.")
+    length_m: Annotated[float, Field(gt=0.0, le=5.0)] = Field(description="Length of tape missing.")
+
+
+class SimFaults(Strict):
+    """Faults the simulator injects; each one has a test in tests/test_faults.py."""
+
+    camera_dropouts: list[CameraDropout] = Field([], description="Periods with no camera frames.")
+    frozen_frames: list[FrozenFrames] = Field([], description="Periods where the camera repeats one image.")
+    corrupted_frames: list[CorruptedFrames] = Field([], description="Periods of frames with random-byte rows.")
+    lighting_steps: list[LightingFault] = Field([], description="Sudden lighting changes on top of `sim.lighting`.")
+    missed_patches: list[MissedPatch] = Field([], description="Patches the camera does not see on some passes.")
+    false_patches: list[FalsePatch] = Field([], description="Stains on the floor that look like patches.")
+    kidnaps: list[Kidnap] = Field([], description="The robot lifted and put down elsewhere on the tape.")
+    wheel_slips: list[WheelSlip] = Field([], description="Bursts of wheel slip the encoders do not see.")
+    line_gaps: list[LineGap] = Field([], description="Stretches where the tape is missing.")
+
+
+class SimSpec(Strict):
+    world: WorldSpec = Field(GeneratedWorld(), description="The simulated floor.")
+    palette: dict[str, RGB] = Field(
+        description="RGB of the floor, the line and each patch colour as the camera sees them."
+    )
+    lighting: Lighting = Field(Lighting(), description="Overall gain and colour cast over time.")
+    noise_sigma: NonNegative = Field(3.0, description="Per-pixel Gaussian noise, grey levels.")
+    edge_blur_m: NonNegative = Field(0.01, description="Colour mixing width at patch and tape edges.")
+    start_offset_m: NonNegative = Field(0.3, description="Generated worlds: start this far before the first office.")
+    camera: SimCamera = Field(SimCamera(), description="Camera mount and optics.")
+    drive: SimDrive = Field(SimDrive(), description="Drive limits and imperfections.")
+    faults: SimFaults = Field(SimFaults(), description="Injected faults.")

@@ -1,0 +1,68 @@
+"""Settings of the Bayes filter over offices: the state and measurement models, when to deliver.
+
+The mission file's ``localization`` section; composed by missions/schema.py.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+
+
+class Strict(BaseModel):
+    """Unknown keys are errors (a typo is never silently ignored); settings never change once read."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StateModel(Strict):
+    offsets: list[int] = Field(
+        [-1, 0, 1], min_length=1, description="Office displacements d in p(x_k+1 = x_k + d | u)."
+    )
+    forward: list[Probability] = Field(description="p(d | u=+1) for each offset (driving forward).")
+    stay: list[Probability] = Field(description="p(d | u=0) for each offset.")
+    backward: list[Probability] = Field(description="p(d | u=-1) for each offset.")
+
+
+class Mismatch(Strict):
+    """Notice when readings contradict the belief (the robot was moved, or the belief is wrong).
+
+    A likelihood test on each reading: its predicted probability p(z | readings so far) against
+    the probability a reading has on average under the same belief.
+    """
+
+    min_evidence_ratio: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(
+        0.15, description="A reading is a mismatch when its predicted probability is below this fraction of the "
+        "expected one (about 0.1 or less: a confident belief that reads a colour it says is not there)."
+    )
+    relocalize_mix: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.5, description="On a mismatch, mix this much uniform belief in (1 = start again from uniform); "
+        "deliveries then wait for `min_updates` readings without a mismatch."
+    )
+
+
+class Localization(Strict):
+    state_model: StateModel = Field(description="p(x_k+1 | x_k, u) for u in {-1, 0, +1}.")
+    measurement_model: dict[str, dict[str, Probability]] | Literal["calibration"] = Field(
+        description="p(z | x): for each true colour x, the probability of each reading z "
+        "(every colour and 'nothing'); each row sums to 1. Or 'calibration': the smoothed confusion "
+        "matrix learned by `mission calibrate` (needs colours.method: calibrated)."
+    )
+    control: Literal["forward", "stay", "backward"] = Field(
+        "forward", description="The input u applied at each patch (the robot drives forward)."
+    )
+    prior: Literal["uniform", "start"] = Field(
+        "uniform", description="Initial belief: uniform, or concentrated on `map.start_before`."
+    )
+    start_confidence: Probability = Field(0.5, description="With prior 'start': belief mass on the start office.")
+    deliver_confidence: Probability = Field(0.5, description="Deliver only when the best office has at least this belief.")
+    min_updates: Annotated[int, Field(ge=0)] = Field(0, description="Deliver only after this many patch readings.")
+    uniform_mix: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
+        0.0, description="Mix this much uniform belief in after each update, so a wrong belief can recover."
+    )
+    mismatch: Mismatch | None = Field(
+        None, description="Re-localize when a reading contradicts the belief, instead of delivering on it (off if unset)."
+    )

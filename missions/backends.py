@@ -1,0 +1,91 @@
+"""Open the backend a mission runs on, through hal's backend table, with the mission's errors.
+
+The mission layer's side of :mod:`hal.backends`: it fills a :class:`~hal.backends.BuildRequest`
+from the mission, checks that the backend has every capability the mission needs (a lift
+guard needs an IMU, an odometry turn needs odometry), and turns the backend's
+:class:`~hal.errors.ConfigError` into a file:line:column :class:`MissionError`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hal.backends import (
+    CAPABILITIES,
+    IMU,
+    ODOMETRY,
+    BackendEntry,
+    BuildRequest,
+    get_backend,
+)
+from hal.base import Backend
+from hal.errors import BackendNotAvailable, ConfigError
+from missions.errors import MissionError
+from missions.loaded import LoadedMission
+
+
+def needed_capabilities(mission: LoadedMission) -> dict[str, tuple[str, ...]]:
+    """capability -> the mission field that needs it (the first one found)."""
+    spec = mission.spec
+    needs: dict[str, tuple[str, ...]] = {}
+    if spec.safety.lift is not None:
+        needs.setdefault(IMU, ("safety", "lift"))
+    if spec.delivery.turn_control == "odometry":
+        needs.setdefault(ODOMETRY, ("delivery", "turn_control"))
+    if spec.line_following.lost_line.search is not None:
+        needs.setdefault(ODOMETRY, ("line_following", "lost_line", "search"))
+    if spec.crossing.hold_heading:
+        needs.setdefault(ODOMETRY, ("crossing", "hold_heading"))
+    return needs
+
+
+def backend_entry(mission: LoadedMission, name: str | None = None) -> BackendEntry:
+    """The table's entry for ``name`` (default: ``robot.backend``), as a located error if unknown."""
+    name = name or mission.spec.robot.backend
+    try:
+        return get_backend(name)
+    except BackendNotAvailable as exc:
+        raise MissionError(f"{exc}; run with --sim to use the simulator", where=mission.where("robot", "backend"),
+                           field="robot.backend") from None
+
+
+def check_capabilities(mission: LoadedMission, entry: BackendEntry) -> None:
+    """A located error for the first mission setting the backend cannot serve."""
+    for capability, field in needed_capabilities(mission).items():
+        if not entry.has(capability):
+            have = ", ".join(sorted(entry.capabilities)) or "nothing"
+            raise MissionError(f"needs {CAPABILITIES[capability]}, which the '{entry.name}' backend does not have "
+                               f"(it has {have}); remove the setting or choose another robot.backend",
+                               where=mission.where(*field), field=".".join(field))
+
+
+def located(error: ConfigError, mission: LoadedMission) -> MissionError:
+    """A backend's setting error, at the setting's place in the mission file."""
+    parts: list[Any] = [int(p) if p.isdigit() else p for p in error.field.split(".")] if error.field else []
+    return MissionError(error.detail, where=error.where or mission.where(*parts), field=error.field)
+
+
+def open_backend(mission: LoadedMission, *, name: str | None = None, seed: int = 1, realtime: bool = False,
+                 port: str | None = None, camera: int | str | None = None, world: Any = None) -> Backend:
+    """Construct (not start) the backend ``name`` for ``mission``; nothing falls back to the simulator."""
+    entry = backend_entry(mission, name)
+    check_capabilities(mission, entry)
+    request = BuildRequest(robot=mission.spec.robot, base_dir=mission.base_dir, sim=mission.spec.sim,
+                           offices=mission.colours, start_before=mission.start_before, seed=seed, realtime=realtime,
+                           port=port, camera=camera, world=world)
+    try:
+        return entry.builder()(request)
+    except ConfigError as exc:
+        raise located(exc, mission) from None
+
+
+def sim_world(mission: LoadedMission) -> Any:
+    """The simulated world the mission describes (drawn once; pass it to ``open_backend(world=...)``)."""
+    from hal.sim.worlds import (
+        build_world,  # the simulator's own helper; only the sim needs a world
+    )
+
+    try:
+        return build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    except ConfigError as exc:
+        raise located(exc, mission) from None

@@ -1,0 +1,188 @@
+"""Is a patch in view? A colour-agnostic detector from the image's spatial structure.
+
+A patch is a region of the floor that departs from the floor followed now and hides the
+tape: brighter or darker than the floor, pale or saturated, tinted or grey. No colour model
+is needed, so the calibration lap and the runs use the same detector (the classifier then
+only names the colour).
+
+The image is cut into horizontal strips. In each strip:
+
+- *tape visible*: the strip's column profile (grey) has a dip darker than its surroundings on
+  both sides by at least half the floor-to-tape contrast (relative, so light level does not
+  matter; two-sided, so vignetting towards the image edges is no dip);
+- *departure*: the strip's mean colour, the tape columns bridged by interpolation, against
+  the floor followed now as that strip sees it (each strip's own share of the floor, which
+  takes vignetting out), in units of the floor-to-tape contrast.
+
+A strip is *patch-like* when it departs and shows no tape. The colour band is on a patch when
+most of its strips are patch-like. What tells a patch from a light step is structure: a patch
+comes into view across part of the image (from the far, top edge when driving) and hides the
+tape; a light step changes every strip at once and leaves the tape in view. So a patch is
+entered only from a frame where part of the image is still plain floor or tape; a frame where
+the tape is seen everywhere is never a patch. Pure numpy; :class:`PatchDetector` holds the
+little state (each strip's floor share, whether a patch was entered).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+if TYPE_CHECKING:  # only a type: the band's rows are all the detector reads
+    from perception.config import Band
+
+#: Strips the image is cut into, and the pixel step of the subsampled image they are read from.
+STRIPS = 16
+STEP = 4
+#: Tape: a dip at least this share of the floor-to-tape contrast (relative to the strip's level).
+TAPE_SHARE = 0.5
+#: Without a tape reference yet: a dip of this relative depth is tape.
+DEFAULT_TAPE_CONTRAST = 0.35
+#: The widest tape, as a share of the image width (the dip's surroundings are looked for this far).
+MAX_TAPE_WIDTH = 0.5
+#: A strip departs from the floor when its mean is this far from it (share of the floor-tape contrast).
+DEPART = 0.08
+#: The colour band is on a patch when at least this share of its strips is patch-like.
+BAND_SHARE = 0.5
+#: Rate at which each strip's floor share is followed on plain floor frames.
+SHARE_RATE = 0.05
+#: Grey weights (Rec. 601).
+LUMA = np.array([0.299, 0.587, 0.114])
+
+
+@dataclass(frozen=True)
+class StripView:
+    """What each strip (top to bottom) shows: the pure per-frame evidence."""
+
+    mean: np.ndarray  # (S, 3) strip colour with the tape bridged
+    tape: np.ndarray  # (S,) bool: a tape dip is in view
+    departure: np.ndarray  # (S,) distance from the strip's floor, floor-tape contrast units (NaN: no reference)
+
+    @property
+    def patch_like(self) -> np.ndarray:
+        return ~self.tape & (self.departure >= DEPART)
+
+    @property
+    def plain(self) -> np.ndarray:
+        """Floor with the tape in view, not departing."""
+        return self.tape & ~(self.departure >= DEPART)
+
+
+@dataclass(frozen=True)
+class PatchReading:
+    """The detector's verdict on one frame."""
+
+    patch: bool  # the colour band is on a patch
+    band_share: float  # share of the colour band's strips that are patch-like
+    in_view: bool  # some strip is patch-like (a patch entering or leaving, or the band on one)
+    step: bool  # every strip departs with the tape in view: the light changed, no patch
+    strips: StripView | None = None
+
+
+def strip_profiles(image: np.ndarray, strips: int = STRIPS, step: int = STEP) -> np.ndarray:
+    """(S, W', 3) mean colour of each strip's columns, on the image subsampled by ``step``."""
+    small = image[::step, ::step].astype(np.float32)
+    rows = small.shape[0] - small.shape[0] % strips
+    return small[:rows].reshape(strips, rows // strips, small.shape[1], 3).mean(axis=1)
+
+
+def tape_dips(grey: np.ndarray, max_width: int) -> np.ndarray:
+    """(S, W) depth of each column below the brightest column within ``max_width`` on *both* sides."""
+    k = max(1, int(max_width))
+    left = cv2.dilate(grey, np.ones((1, k + 1), np.uint8), anchor=(k, 0), borderType=cv2.BORDER_CONSTANT,
+                      borderValue=-1.0)
+    right = cv2.dilate(grey, np.ones((1, k + 1), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT,
+                       borderValue=-1.0)
+    return np.minimum(left, right) - grey
+
+
+def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: np.ndarray | None) -> StripView:
+    """Per strip: tape in view, colour with the tape bridged, departure from that strip's floor.
+
+    ``floor`` and ``tape`` are the colours followed now (NaN before the first reading);
+    ``shares`` (S, 3) each strip's floor relative to ``floor`` (None before it is known).
+    """
+    prof = strip_profiles(image)
+    s, w, _ = prof.shape
+    grey = cv2.blur(np.ascontiguousarray(prof @ LUMA.astype(np.float32)), (3, 1))
+    dips = tape_dips(grey, int(MAX_TAPE_WIDTH * w))
+    known = bool(np.all(np.isfinite(floor)) and np.all(np.isfinite(tape)))
+    contrast = DEFAULT_TAPE_CONTRAST
+    if known:
+        fg, tg = float(floor @ LUMA), float(tape @ LUMA)
+        contrast = max(0.1, (fg - tg) / max(fg, 1.0))
+    peak = np.argmax(dips, axis=1)
+    depth = dips[np.arange(s), peak]
+    level = grey[np.arange(s), peak] + depth
+    seen = depth >= TAPE_SHARE * contrast * np.maximum(level, 1.0)
+    means = np.empty((s, 3))
+    for i in range(s):
+        p = prof[i]
+        if seen[i]:
+            inside = np.flatnonzero(dips[i] >= 0.25 * depth[i])
+            a, b = max(0, int(inside.min()) - 1), min(w - 1, int(inside.max()) + 1)
+            cols = np.r_[0:a, b + 1:w]
+            if cols.size:
+                bridged = p.copy()
+                lo, hi = p[a], p[b]
+                t = np.linspace(0.0, 1.0, b - a + 1)[:, None]
+                bridged[a:b + 1] = (1 - t) * lo + t * hi
+                p = bridged
+        means[i] = p.mean(axis=0)
+    departure = np.full(s, np.nan)
+    if known and shares is not None:
+        span = max(float((floor - tape) @ LUMA), 8.0)
+        departure = np.linalg.norm(means - shares * floor, axis=1) / span
+    return StripView(means, seen, departure)
+
+
+class PatchDetector:
+    """The per-frame patch decision over the floor and tape a :class:`~perception.normalise.Background` follows."""
+
+    def __init__(self, background: object, band: Band) -> None:
+        self.background = background  # anything with .floor and .line (raw RGB, NaN until read)
+        self.band = band
+        self.shares: np.ndarray | None = None  # (S, 3): each strip's floor / the band's floor
+        self.active = False  # a patch was entered and the band is still on it
+        self.last: PatchReading | None = None
+
+    def band_strips(self, strips: int = STRIPS) -> np.ndarray:
+        """(S,) bool: the strips whose middle lies in the colour band."""
+        centres = (np.arange(strips) + 0.5) / strips
+        top, bottom = sorted(self.band.rows)
+        inside = (centres >= top) & (centres < bottom)
+        if not inside.any():
+            inside[int(np.argmin(np.abs(centres - (top + bottom) / 2)))] = True
+        return inside
+
+    def observe(self, image: np.ndarray) -> PatchReading:
+        floor = np.asarray(self.background.floor, dtype=np.float64)
+        tape = np.asarray(self.background.line, dtype=np.float64)
+        view = view_strips(image, floor, tape, self.shares)
+        like = view.patch_like
+        share = float(like[self.band_strips(len(like))].mean())
+        step = bool((view.departure >= DEPART).all() and view.tape.all())
+        if share < BAND_SHARE:
+            self.active = False
+        elif not self.active and not like.all():
+            self.active = True  # entered: part of the view is still not patch (a light step changes it all)
+        self.last = PatchReading(self.active, share, bool(like.any()), step, view)
+        return self.last
+
+    def learn_floor(self) -> None:
+        """The last frame showed no patch: follow each strip's share of the floor (where it shows tape)."""
+        view = self.last.strips if self.last is not None else None
+        floor = np.asarray(self.background.floor, dtype=np.float64)
+        if view is None or not np.all(np.isfinite(floor)):
+            return
+        seen = view.tape & ~(view.departure >= DEPART) if self.shares is not None else view.tape
+        if not seen.any():
+            return
+        shares = view.mean / np.maximum(floor, 1.0)
+        if self.shares is None:
+            self.shares = np.where(seen[:, None], shares, shares[seen].mean(axis=0))
+        else:
+            self.shares[seen] += SHARE_RATE * (shares[seen] - self.shares[seen])
