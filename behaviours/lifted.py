@@ -52,8 +52,8 @@ class WhileLifted(MissionBehaviour):
         state = self.state
         now = self.hal.now()
         state.lifted = True
-        abandoned = state.pending.office if state.pending is not None else None
-        state.pending = None
+        dropped = state.drop_delivery()
+        abandoned = dropped.office if dropped is not None else None
         state.filter.relocalize(1.0)
         state.updates_at_lift = len(state.updates)
         state.line_seen = None

@@ -103,11 +103,11 @@ class BayesUpdate(MissionBehaviour):
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
         deliverable = (
             estimate.office in state.remaining_targets
-            and estimate.probability >= self.cfg.deliver_confidence
+            and estimate.probability > self.cfg.deliver_confidence  # the report's `self.conf > 0.5`
             and self._agreeing_readings() >= self.cfg.min_updates
         )
         if deliverable:
-            state.pending = DeliveryRecord(estimate.office, estimate.probability, now, true_office)
+            state.queue_delivery(DeliveryRecord(estimate.office, estimate.probability, now, true_office))
             state.event(now, "delivery_started", office=estimate.office, confidence=estimate.probability,
                         true_office=true_office)
         return Status.SUCCESS
@@ -125,9 +125,7 @@ class FinishDelivery(MissionBehaviour):
 
     def update(self) -> Status:
         state = self.state
-        if state.pending is not None:
-            state.pending.finished_time = self.hal.now()
-            state.deliveries.append(state.pending)
-            state.event(self.hal.now(), "delivery_finished", office=state.pending.office)
-            state.pending = None
+        done = state.finish_delivery(self.hal.now())
+        if done is not None:
+            state.event(self.hal.now(), "delivery_finished", office=done.office)
         return Status.SUCCESS

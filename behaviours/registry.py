@@ -248,7 +248,7 @@ register(NodeType("DriveFor", DriveFor, lambda n, p, c: DriveFor(n, p.speed, p.s
 register(NodeType("TimedTurn", TimedTurn, lambda n, p, c: TimedTurn(n, math.radians(p.deg), p.rate), TurnParams,
                   summary="turn in place for angle / rate seconds"))
 register(NodeType("OdometryTurn", OdometryTurn, lambda n, p, c: OdometryTurn(n, math.radians(p.deg), p.rate),
-                  TurnParams, reads=("pending",), writes=("pending",),
+                  TurnParams, reads=("pending",), writes=("pending", "events"),
                   summary="turn in place to an angle from the delivery's start heading"))
 
 

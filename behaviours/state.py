@@ -88,7 +88,13 @@ class DeliveryRecord:
 
 @dataclass
 class MissionState:
-    """Everything a run knows; written by behaviours, read by the runner and reports."""
+    """Everything a run knows; written by behaviours, read by the runner and reports.
+
+    Who writes which field is declared with each node type (``writes`` in
+    behaviours/registry.py) and checked against the code by tests/test_registry.py; the
+    runner writes only ``active``. ``pending`` and ``deliveries`` change only through the
+    delivery methods below.
+    """
 
     filter: LoopBayesFilter
     targets: tuple[int, ...]
@@ -119,6 +125,27 @@ class MissionState:
     failure: str | None = None
     events: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
     active: str = ""
+
+    # -- the delivery's life: queued by BayesUpdate, finished by FinishDelivery, dropped by WhileLifted
+
+    def queue_delivery(self, record: DeliveryRecord) -> None:
+        """A delivery decided: the tree's Deliver branch runs it (one at a time)."""
+        if self.pending is not None:
+            raise RuntimeError(f"a delivery to office {self.pending.office} is still pending")
+        self.pending = record
+
+    def finish_delivery(self, time: float) -> DeliveryRecord | None:
+        """The pending delivery done at ``time`` (None if there was none)."""
+        done, self.pending = self.pending, None
+        if done is not None:
+            done.finished_time = time
+            self.deliveries.append(done)
+        return done
+
+    def drop_delivery(self) -> DeliveryRecord | None:
+        """The pending delivery abandoned (the robot was picked up); it stays undelivered."""
+        dropped, self.pending = self.pending, None
+        return dropped
 
     @property
     def delivered_offices(self) -> list[int]:

@@ -18,6 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Standard gravity, m/s^2: what an IMU's accelerometer reads standing still (its ``accel`` norm).
+GRAVITY = 9.80665
+
 
 @dataclass(frozen=True)
 class Frame:

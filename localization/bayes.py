@@ -9,12 +9,25 @@ keeps the predicted belief and counts the event.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
 
 CONTROLS = {"backward": -1, "stay": 0, "forward": 1}
+
+#: Belief on the true office that counts as "localized" (offices_to_localize, replay and report).
+LOCALIZED = 0.9
+
+
+def readings_to_localize(belief_on_truth: Iterable[float | None]) -> int | None:
+    """How many readings (1-based) until the belief first put at least :data:`LOCALIZED` on the
+    true office; None if it never did (or the truth is unknown, None)."""
+    for count, p in enumerate(belief_on_truth, start=1):
+        if p is not None and p >= LOCALIZED:
+            return count
+    return None
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,8 @@ import py_trees
 
 from behaviours.state import MissionState
 from hal.base import Backend
+from localization.bayes import readings_to_localize
 from missions.compiler import CompiledMission
-
-LOCALIZED = 0.9  # belief on the true office that counts as "localized"
 
 
 class Interrupted(BaseException):
@@ -90,11 +89,9 @@ def missed_targets(state: MissionState) -> list[int]:
 
 
 def offices_to_localize(state: MissionState) -> int | None:
-    """Patch count at which the belief first puts >= 0.9 on the true office."""
-    for update in state.updates:
-        if update.true_office is not None and update.belief[update.true_office] >= LOCALIZED:
-            return update.index
-    return None
+    """Patch count at which the belief first puts at least LOCALIZED (0.9) on the true office."""
+    return readings_to_localize(None if u.true_office is None else float(u.belief[u.true_office])
+                                for u in state.updates)
 
 
 def run_mission(

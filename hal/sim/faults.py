@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hal.base import GRAVITY
 from hal.sim.config import SimFaults, SimSpec
 from hal.sim.kinematics import DifferentialDrive, PoseTuple
 from hal.sim.lighting import NEUTRAL, Multipliers
@@ -155,7 +156,6 @@ def erase_patch(world: World, office: int, palette: dict[str, list[float]], edge
 # ---------------------------------------------------------------- injector
 
 
-GRAVITY = 9.80665
 #: Lifting a robot by hand: about 0.3 g up for the first 0.3 s, and again when it is caught on the way down.
 LIFT_ACCEL, LIFT_JERK_S = 3.0, 0.3
 IMU_NOISE = 0.05  # m/s^2 per axis (and a fifth of a degree of tilt)

@@ -1,42 +1,17 @@
 """``mission doctor MISSION.yaml``: check the robot's hardware before a run, and say what to fix.
 
-It talks to the devices directly (the link, the OpenCR or the two wheel motors, the
-camera), never through a backend, and never moves the robot: the velocity stays zero
-while torque is switched on and off again.
+The checks belong to the backend (the backend table names them: hal/real/diagnose.py for
+the TurtleBot3 and the XM430 pair); they talk to the devices directly, not through a running
+backend, and never move the robot. This module runs them and prints the report.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass, field
-from typing import Callable
 
-from hal.config import RobotSpec
-from hal.real.capture import Capture, libcamera_pipeline
-from hal.real.dynamixel.link import DynamixelLink
-from hal.real.opencr import OPENCR_ID, WAFFLE_MODELS, OpenCR
-from hal.real.xm430_bus import (
-    MODEL_NAMES,
-    VELOCITY_MODE,
-    XM430_W210_MODEL,
-    XM430Pair,
-    describe_hardware_error,
-    firmware_problem,
-)
-from missions.errors import (
-    CameraError,
-    CommunicationError,
-    DeviceError,
-    MissionRunnerError,
-)
+from hal.real.diagnose import FAIL, SKIP
+from missions.backends import backend_entry
 from missions.loader import LoadedMission
-from perception.lift import GRAVITY
-
-OK, FAIL, SKIP = "ok", "FAIL", "skip"
-TORQUE_SETTLE_S = 0.06  # the OpenCR refreshes its torque register every 20 ms
-#: Standing still on the floor, the IMU should read within these of level and of gravity.
-IMU_LEVEL_DEG, IMU_STILL_M_S2 = 5.0, 1.0
 
 
 @dataclass(frozen=True)
@@ -80,209 +55,14 @@ class DoctorReport:
 
 
 def run_doctor(mission: LoadedMission, *, port: str | None = None, camera: int | str | None = None) -> DoctorReport:
+    """Check the devices of the mission's backend (the backend table says how), never moving the robot."""
     robot = mission.spec.robot
     report = DoctorReport(str(mission.path), robot.backend, port or robot.port)
-    if robot.backend == "sim":
-        report.add(SKIP, "robot", "robot.backend is 'sim': no hardware to check",
+    entry = backend_entry(mission)
+    diagnose = entry.diagnoser()
+    if diagnose is None:
+        report.add(SKIP, "robot", f"robot.backend is '{robot.backend}': no hardware to check",
                    "set robot.backend to turtlebot or dynamixel in the mission")
         return report
-    link = DynamixelLink(report.port, baudrate=robot.baudrate, timeout_s=robot.serial_timeout_s,
-                         retries=robot.retries)
-    _check_drive(report, link, robot)
-    _check_camera(report, robot, camera if camera is not None else robot.camera.source)
+    diagnose(report, robot, report.port, camera if camera is not None else robot.camera.source)
     return report
-
-
-# ------------------------------------------------------------------- drive
-
-
-def _check_drive(report: DoctorReport, link: DynamixelLink, robot: RobotSpec) -> None:
-    turtlebot = robot.backend == "turtlebot"
-    try:
-        link.open()
-    except CommunicationError as exc:
-        report.add(FAIL, "serial port", str(exc), _PORT_FIX_OPENCR if turtlebot else _PORT_FIX_U2D2)
-        report.add(SKIP, "drive", "not checked (needs the serial port)")
-        return
-    report.add(OK, "serial port", f"{link.port} opens at {link.baudrate} baud")
-    try:
-        (_check_opencr if turtlebot else _check_wheels)(report, link, robot)
-    finally:
-        link.close()
-
-
-def _check_opencr(report: DoctorReport, link: DynamixelLink, robot: RobotSpec) -> None:
-    opencr = OpenCR(link)
-    try:
-        info = opencr.identify()
-    except CommunicationError as exc:
-        report.add(FAIL, "OpenCR", f"no answer from ID {OPENCR_ID}: {exc}",
-                   "switch the robot on; the OpenCR must run the TurtleBot3 ROS 2 firmware at robot.baudrate "
-                   "(1 Mbps); stop any other program using the port (ROS turtlebot3_node)")
-        return
-    except DeviceError as exc:
-        report.add(FAIL, "OpenCR", str(exc), "point --port at the OpenCR (usually /dev/ttyACM0)")
-        return
-    if info.model_information not in WAFFLE_MODELS:
-        report.add(FAIL, "OpenCR", f"firmware {info.firmware}, {info.build} build",
-                   "flash the ROS 2 OpenCR firmware for the Waffle (OPENCR_MODEL=waffle)")
-        return
-    report.add(OK, "OpenCR", f"answers as ID {OPENCR_ID}: model {info.model_number:#06x}, "
-               f"firmware {info.firmware}, {info.build} build")
-    _step(report, "wheel motors", lambda: _opencr_motors(opencr))
-    _step(report, "battery", lambda: _battery(opencr.battery_voltage(), robot.min_battery_v))
-    _step(report, "IMU", lambda: _imu(opencr))
-    _step(report, "torque", lambda: _opencr_torque(opencr))
-
-
-def _opencr_motors(opencr: OpenCR) -> tuple[str, str, str]:
-    status = opencr.device_status()
-    if status != 0:
-        return (FAIL, f"the OpenCR reports them missing (device_status {status})",
-                "check the motor cables to the OpenCR and the power switch, then power-cycle the OpenCR")
-    return OK, "connected to the OpenCR (device_status 0)", ""
-
-
-def _imu(opencr: OpenCR) -> tuple[str, str, str]:
-    """Standing on the floor the IMU must read level and still: else the lift guard (safety.lift)
-    would hold the wheels at zero the whole run."""
-    sample = opencr.read_motion()
-    tilt = math.degrees(sample.tilt)
-    off = abs(math.sqrt(sum(a * a for a in sample.accel)) - GRAVITY)
-    detail = f"tilt {tilt:.1f} deg, acceleration {off:.2f} m/s^2 off gravity"
-    if tilt > IMU_LEVEL_DEG or off > IMU_STILL_M_S2:
-        return (FAIL, detail + " while it should stand level and still",
-                "stand the robot on a level floor; if it is, recalibrate the IMU (power-cycle the OpenCR "
-                "with the robot still)")
-    return OK, detail, ""
-
-
-def _opencr_torque(opencr: OpenCR) -> tuple[str, str, str]:
-    opencr.set_velocity(0, 0)
-    try:
-        opencr.set_torque(True)
-        time.sleep(TORQUE_SETTLE_S)
-        on = opencr.torque()
-    finally:
-        opencr.set_torque(False)
-    time.sleep(TORQUE_SETTLE_S)
-    off = not opencr.torque()
-    if on and off:
-        return OK, "switches on and off (left off)", ""
-    return (FAIL, f"torque {'did not switch on' if not on else 'did not switch off'}",
-            "the wheel motors may have no power (battery or power switch), or a motor cable is loose")
-
-
-def _check_wheels(report: DoctorReport, link: DynamixelLink, robot: RobotSpec) -> None:
-    wheels = XM430Pair(link, *robot.wheel_ids)
-    answered = True
-    for side, device_id in zip(("left", "right"), wheels.ids):
-        answered &= _step(report, f"{side} wheel", lambda i=device_id: _motor(wheels, i))
-    if not answered:
-        return
-    _step(report, "firmware", lambda: _firmware(wheels))
-    _step(report, "battery", lambda: _battery(wheels.input_voltage(wheels.left_id), robot.min_battery_v))
-    _step(report, "torque", lambda: _wheel_torque(wheels))
-
-
-def _motor(wheels: XM430Pair, device_id: int) -> tuple[str, str, str]:
-    try:
-        model, firmware = wheels.link.ping(device_id)
-    except CommunicationError as exc:
-        return (FAIL, f"no answer from ID {device_id}: {exc}",
-                "check robot.wheel_ids, that the motors run at robot.baudrate (1 Mbps), and that the U2D2 "
-                "power hub has power")
-    name = MODEL_NAMES.get(model, f"model {model}")
-    if model != XM430_W210_MODEL:
-        return FAIL, f"ID {device_id} is an {name}", "robot.wheel_ids must name the two XM430-W210 wheel motors"
-    errors = wheels.hardware_error(device_id)
-    if errors:
-        return (FAIL, f"ID {device_id} has a latched hardware error: {describe_hardware_error(errors)}",
-                "remove the cause, then power-cycle the motor")
-    mode, drive, limit = wheels.settings(device_id)
-    notes = [f"ID {device_id}: {name}, firmware {firmware}, velocity limit {limit}"]
-    if mode != VELOCITY_MODE:
-        notes.append(f"operating mode {mode} (run-mission sets velocity mode)")
-    return OK, "; ".join(notes), ""
-
-
-def _firmware(wheels: XM430Pair) -> tuple[str, str, str]:
-    """Firmware Version (6) of both motors: Drive Mode and Bus Watchdog need V38 or later."""
-    versions = {i: wheels.firmware_version(i) for i in wheels.ids}
-    detail = ", ".join(f"ID {i} V{v}" for i, v in versions.items())
-    problems = [f"ID {i}: {firmware_problem(v)}" for i, v in versions.items() if firmware_problem(v)]
-    if problems:
-        return (FAIL, "; ".join(problems),
-                "update the motors' firmware with DYNAMIXEL Wizard 2.0 (Firmware Update)")
-    return OK, f"{detail} (Drive Mode and Bus Watchdog need V38+)", ""
-
-
-def _wheel_torque(wheels: XM430Pair) -> tuple[str, str, str]:
-    wheels.set_goal(0, 0)
-    try:
-        wheels.set_torque(True)
-        on = all(wheels.torque(i) for i in wheels.ids)
-    finally:
-        wheels.set_torque(False)
-    off = not any(wheels.torque(i) for i in wheels.ids)
-    if on and off:
-        return OK, "switches on and off on both motors (left off)", ""
-    return FAIL, "torque did not follow", "check the motors' power supply"
-
-
-def _battery(volts: float, minimum: float) -> tuple[str, str, str]:
-    if volts < minimum:
-        return (FAIL, f"{volts:.2f} V, below robot.min_battery_v {minimum:.2f} V",
-                "charge or swap the battery (run-mission refuses to start below the minimum)")
-    return OK, f"{volts:.2f} V (minimum {minimum:.2f} V)", ""
-
-
-def _step(report: DoctorReport, check: str, probe: Callable[[], tuple[str, str, str]]) -> bool:
-    try:
-        status, detail, fix = probe()
-    except CommunicationError as exc:
-        status, detail, fix = FAIL, f"the link failed: {exc}", "check the USB cable and the robot's power"
-    except DeviceError as exc:
-        status, detail, fix = FAIL, str(exc), ""
-    return report.add(status, check, detail, fix)
-
-
-# ------------------------------------------------------------------ camera
-
-
-def _check_camera(report: DoctorReport, robot: RobotSpec, source: int | str) -> None:
-    cam = robot.camera
-    try:
-        capture = Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s)
-        t0 = time.monotonic()
-        frame = capture.start()
-    except CameraError as exc:
-        report.add(FAIL, "camera", str(exc).removeprefix("camera: "), _camera_fix(source, cam.width, cam.height))
-        return
-    except MissionRunnerError as exc:
-        report.add(FAIL, "camera", str(exc))
-        return
-    try:
-        latency = time.monotonic() - t0
-        native = capture.native_size
-        size = f"{frame.image.shape[1]}x{frame.image.shape[0]}"
-        resized = f" (delivered {native[0]}x{native[1]}, resized)" if native and native != (cam.width, cam.height) else ""
-        report.add(OK, "camera", f"{capture.source.describe()}: first {size} frame after {latency:.2f} s{resized}")
-    finally:
-        capture.close()
-
-
-def _camera_fix(source: int | str, width: int, height: int) -> str:
-    text = str(source)
-    if "!" in text:
-        return "test the pipeline with gst-launch-1.0 (ending in fakesink); see README, On the robot"
-    if text.isdigit() or text.startswith("/dev/"):
-        return ("connect the camera and check `rpicam-hello --list-cameras`; on Raspberry Pi OS use --camera "
-                f"'{libcamera_pipeline(width, height)}'")
-    return "give an existing video file or image folder"
-
-
-_PORT_FIX_OPENCR = ("plug the OpenCR's USB cable into the Pi (it appears as /dev/ttyACM0); install the udev rule "
-                    "99-turtlebot3-cdc.rules or add yourself to the dialout group; or give --port")
-_PORT_FIX_U2D2 = ("plug in the U2D2 (an FTDI device, usually /dev/ttyUSB0); add yourself to the dialout group; "
-                  "or give --port")

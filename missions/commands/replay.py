@@ -25,6 +25,7 @@ import py_trees
 
 from behaviours.localize import BayesUpdate
 from hal.base import GroundTruth, Odometry, Pose
+from localization.bayes import readings_to_localize
 from missions.compiler import compile_mission, new_state
 from missions.errors import RunLogError, UsageError
 from missions.loader import LoadedMission, load_mission, load_mission_text
@@ -35,7 +36,6 @@ from perception.colour import NOTHING, read_colour
 from perception.line import detect_line
 
 Status = py_trees.common.Status
-LOCALIZED = 0.9
 #: "auto" replays from frames when they cover at least this share of the frames the robot used.
 FRAMES_ENOUGH = 0.9
 
@@ -134,8 +134,8 @@ def _row(u: PatchReading) -> dict[str, Any]:
 
 def _outcome(updates: list[PatchReading], colours: tuple[str, ...], targets: tuple[int, ...]) -> dict[str, Any]:
     known = [u for u in updates if u.true_office is not None]
-    localized = next((u.index for u in updates if u.true_office is not None and u.office == u.true_office
-                      and u.probability >= LOCALIZED), None)
+    localized = readings_to_localize(None if u.true_office is None else u.probability if u.office == u.true_office
+                                     else 0.0 for u in updates)
     deliveries = [u for u in updates if u.delivers]
     return {
         "readings": len(updates),
@@ -288,11 +288,9 @@ class _Replayer:
                     self.branch.stop(Status.INVALID)  # pre-empted by the delivery or search, as in the tree
             else:
                 self.branch.tick_once()
-            if state.pending is not None:  # a delivery the replayed models would make here
-                state.pending.finished_time = tick["t"]
-                state.deliveries.append(state.pending)
-                delivered_at.append(state.pending.time)
-                state.pending = None
+            done = state.finish_delivery(tick["t"])  # a delivery the replayed models would make here
+            if done is not None:
+                delivered_at.append(done.time)
             paused_before = bool(tick.get("delivering") or tick.get("searching"))
             if tick.get("floor_seen") is not None:
                 floor_before = tick["floor_seen"]

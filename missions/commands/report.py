@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from localization.bayes import LOCALIZED, readings_to_localize
 from missions.errors import MissingExtra
 from missions.telemetry import channels as ch
 from missions.telemetry.reader import LoggedRun, read_log
@@ -283,8 +284,8 @@ def summary_text(log: LoggedRun) -> str:
         colours = start["colours"]
         right = sum(e["data"]["reading"] == colours[v] for e, v in zip(updates, truth))
         beliefs = [e["data"].get("belief") or [0.0] * len(labels) for e in updates]
-        loc = next((i for i, (b, v) in enumerate(zip(beliefs, truth), start=1) if b[v] >= 0.9), None)
-        lines.append(f"           {right} of {len(updates)} of the true colour; localized (p >= 0.9 on the true office) "
+        loc = readings_to_localize(b[v] for b, v in zip(beliefs, truth))
+        lines.append(f"           {right} of {len(updates)} of the true colour; localized (p >= {LOCALIZED:g} on the true office) "
                      + (f"after {loc} patches" if loc else "never"))
     for e in log.events("delivery_started"):
         d = e["data"]
