@@ -11,32 +11,15 @@ from __future__ import annotations
 from typing import Any
 
 from hal.backends import (
-    CAPABILITIES,
-    IMU,
-    ODOMETRY,
     BackendEntry,
     BuildRequest,
     get_backend,
 )
 from hal.base import Backend
 from hal.errors import BackendNotAvailable, ConfigError
+from missions.checks import missing_capability
 from missions.errors import MissionError
 from missions.loaded import LoadedMission
-
-
-def needed_capabilities(mission: LoadedMission) -> dict[str, tuple[str, ...]]:
-    """capability -> the mission field that needs it (the first one found)."""
-    spec = mission.spec
-    needs: dict[str, tuple[str, ...]] = {}
-    if spec.safety.lift is not None:
-        needs.setdefault(IMU, ("safety", "lift"))
-    if spec.delivery.turn_control == "odometry":
-        needs.setdefault(ODOMETRY, ("delivery", "turn_control"))
-    if spec.line_following.lost_line.search is not None:
-        needs.setdefault(ODOMETRY, ("line_following", "lost_line", "search"))
-    if spec.crossing.hold_heading:
-        needs.setdefault(ODOMETRY, ("crossing", "hold_heading"))
-    return needs
 
 
 def backend_entry(mission: LoadedMission, name: str | None = None) -> BackendEntry:
@@ -51,12 +34,8 @@ def backend_entry(mission: LoadedMission, name: str | None = None) -> BackendEnt
 
 def check_capabilities(mission: LoadedMission, entry: BackendEntry) -> None:
     """A located error for the first mission setting the backend cannot serve."""
-    for capability, field in needed_capabilities(mission).items():
-        if not entry.has(capability):
-            have = ", ".join(sorted(entry.capabilities)) or "nothing"
-            raise MissionError(f"needs {CAPABILITIES[capability]}, which the '{entry.name}' backend does not have "
-                               f"(it has {have}); remove the setting or choose another robot.backend",
-                               where=mission.where(*field), field=".".join(field))
+    missing_capability(mission.spec, entry, lambda message, *field: MissionError(
+        message, where=mission.where(*field), field=".".join(str(f) for f in field)))
 
 
 def located(error: ConfigError, mission: LoadedMission) -> MissionError:

@@ -6,6 +6,14 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hal.backends import (
+    CAPABILITIES,
+    IMU,
+    ODOMETRY,
+    BackendEntry,
+    backend_names,
+    get_backend,
+)
 from hal.sim.config import GeneratedWorld
 from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
@@ -64,6 +72,10 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
         raise fail("a target is listed twice", "targets")
     start = office_index(spec.map.start_before, "map", "start_before")
 
+    if spec.robot.backend not in backend_names():
+        raise fail(f"no backend named '{spec.robot.backend}'; expected one of {', '.join(backend_names())}",
+                   "robot", "backend")
+    missing_capability(spec, get_backend(spec.robot.backend), fail)  # e.g. a lift guard on a robot with no IMU
     _check_state_model(spec, fail)
     _check_measurement_model(spec, set(colours), known, fail)
     _check_bands(spec, fail)
@@ -71,6 +83,29 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     _check_world_size(spec, fail)
     _check_faults(spec, len(colours), fail)
     return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec)
+
+
+def needed_capabilities(spec: Mission) -> dict[str, tuple[str, ...]]:
+    """capability -> the mission field that needs it (the first one found)."""
+    needs: dict[str, tuple[str, ...]] = {}
+    if spec.safety.lift is not None:
+        needs.setdefault(IMU, ("safety", "lift"))
+    if spec.delivery.turn_control == "odometry":
+        needs.setdefault(ODOMETRY, ("delivery", "turn_control"))
+    if spec.line_following.lost_line.search is not None:
+        needs.setdefault(ODOMETRY, ("line_following", "lost_line", "search"))
+    if spec.crossing.hold_heading:
+        needs.setdefault(ODOMETRY, ("crossing", "hold_heading"))
+    return needs
+
+
+def missing_capability(spec: Mission, entry: BackendEntry, fail: Any) -> None:
+    """Raise ``fail(message, *field)`` for the first setting ``entry``'s backend cannot serve."""
+    for capability, field in needed_capabilities(spec).items():
+        if not entry.has(capability):
+            have = ", ".join(sorted(entry.capabilities)) or "nothing"
+            raise fail(f"needs {CAPABILITIES[capability]}, which the '{entry.name}' backend does not have "
+                       f"(it has {have}); remove the setting or choose another robot.backend", *field)
 
 
 MAX_FLOOR_PX = 16_000_000  # a generated floor is built in float32 with a few full-size helpers: ~1 GB here

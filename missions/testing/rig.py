@@ -22,9 +22,10 @@ import py_trees
 import yaml
 
 from behaviours.perceive import Perceive
+from behaviours.registry import BuildContext
 from behaviours.state import MissionState
 from missions.backends import open_backend
-from missions.compiler import new_state, node
+from missions.compiler import build_context, new_state, node
 from missions.loader import LoadedMission, load_mission, load_mission_text
 
 Status = py_trees.common.Status
@@ -61,6 +62,11 @@ class SimRig:
         data = deep_merge(yaml.safe_load(path.read_text()), overrides)
         return cls(load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{path} (with overrides)", base_path=path),
                    seed=seed)
+
+    @property
+    def context(self) -> BuildContext:
+        """What registered node types are configured from (``behaviours.registry.build(..., rig.context)``)."""
+        return build_context(self.mission)
 
     @property
     def world(self) -> Any:
