@@ -186,9 +186,13 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
         offset = tied[0]
     else:
         by_name = True
+        # fewest patches plainly another map colour first, then the summed hue distance
+        wrong = {o: sum(_hue_contradiction(y, c, names) is not None for y, c in zip(seen, _labels(offices, o, m)))
+                 for o in tied}
         hue_costs = {o: _hue_cost(seen, _labels(offices, o, m), names) for o in tied}
-        low = min(hue_costs.values())
-        still = [o for o in tied if hue_costs[o] <= low + HUE_TIE_DEG]
+        least = min(wrong.values())
+        low = min(hue_costs[o] for o in tied if wrong[o] == least)
+        still = [o for o in tied if wrong[o] == least and hue_costs[o] <= low + HUE_TIE_DEG]
         if len(still) == 1:
             offset = still[0]
         elif start_before in still:
