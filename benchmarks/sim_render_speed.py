@@ -12,12 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hal.sim.backend import SimBackend  # noqa: E402
 from hal.sim.config import Lighting, LightingStep, SimCamera
+from hal.sim.synthetic import SyntheticFloor  # noqa: E402
 from hal.sim.world import World  # noqa: E402
 from missions.schema import SimSpec  # noqa: E402
 
@@ -26,17 +25,9 @@ FLOOR, LINE = (200, 200, 200), (30, 30, 30)
 
 def loop_world(mpp: float = 0.004) -> World:
     """A 6.2 m x 4.2 m floor with a 5 m x 3 m rectangular tape loop (the default generated size)."""
-    w, h = round(6.2 / mpp), round(4.2 / mpp)
-    image = np.empty((h, w, 3), np.uint8)
-    image[:] = FLOOR
-    xs = (np.arange(w) - (w - 1) / 2.0) * mpp
-    ys = ((h - 1) / 2.0 - np.arange(h)) * mpp
-    on_x = (np.abs(np.abs(xs) - 2.5) <= 0.025)[None, :] & (np.abs(ys) <= 1.525)[:, None]
-    on_y = (np.abs(np.abs(ys) - 1.5) <= 0.025)[:, None] & (np.abs(xs) <= 2.525)[None, :]
-    image[on_x | on_y] = LINE
-    image[(np.abs(ys + 1.5) < 0.25)[:, None] & (np.abs(xs) < 0.2)[None, :]] = (220, 120, 30)
-    path = np.array([[-2.5, -1.5], [2.5, -1.5], [2.5, 1.5], [-2.5, 1.5]])
-    return World(image, mpp, path, [], (-1.0, -1.5, 0.0), np.full((h, w), -1, np.int16))
+    floor = SyntheticFloor(6.2, 4.2, mpp=mpp, colour=FLOOR).rectangle_loop(2.5, 1.5, LINE, half_width=0.025)
+    floor.fill((220, 120, 30), x=(-0.199, 0.199), y=(-1.749, -1.251))  # an orange block on the bottom side
+    return floor.world([[-2.5, -1.5], [2.5, -1.5], [2.5, 1.5], [-2.5, 1.5]], (-1.0, -1.5, 0.0))
 
 
 def bench(width: int, height: int, *, pitch: float = 90.0, lighting: Lighting = Lighting(), n: int = 600) -> None:

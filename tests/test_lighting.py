@@ -20,7 +20,8 @@ from hal.sim.lighting import (
     apply_lighting,
     lit_colour,
 )
-from hal.sim.world import Patch, World
+from hal.sim.synthetic import SyntheticFloor
+from hal.sim.world import World
 from missions.errors import MissionError
 from missions.loader import load_mission_text
 
@@ -32,19 +33,10 @@ CAMERA = SimCamera(width=160, height=120)  # small frames: these tests need no d
 
 def floor_world(mpp: float = 0.002, *, patch_from_x: float | None = None) -> World:
     """2 m x 1 m of floor, a tape along x at y = 0 and, optionally, blue floor from ``patch_from_x`` on."""
-    w, h = round(2.0 / mpp), round(1.0 / mpp)
-    image = np.empty((h, w, 3), np.uint8)
-    image[:] = FLOOR
-    xs = (np.arange(w) - (w - 1) / 2.0) * mpp
-    ys = ((h - 1) / 2.0 - np.arange(h)) * mpp
-    image[np.abs(ys) <= 0.0075] = TAPE
-    label = np.full((h, w), -1, np.int16)
-    patches = []
+    floor = SyntheticFloor(2.0, 1.0, mpp=mpp, colour=FLOOR).tape_along_x(0.0, TAPE)
     if patch_from_x is not None:
-        image[:, xs >= patch_from_x] = BLUE
-        label[:, xs >= patch_from_x] = 0
-        patches = [Patch(0, "blue", 0.0, (patch_from_x, 0.0))]
-    return World(image, mpp, np.array([[-0.9, 0.0], [0.9, 0.0]]), patches, (-0.5, 0.0, 0.0), label)
+        floor.patch(0, "blue", BLUE, x=(patch_from_x, np.inf), centre_s=0.0)
+    return floor.world([[-0.9, 0.0], [0.9, 0.0]], (-0.5, 0.0, 0.0))
 
 
 def renderer(world: World, *, vignetting: float = 0.0, motion: tuple[float, float] | None = None) -> FloorRenderer:

@@ -20,7 +20,8 @@ from hal.sim.config import (
 )
 from hal.sim.kinematics import DifferentialDrive
 from hal.sim.lighting import LightingSchedule, NoiseBank, apply_lighting
-from hal.sim.world import Patch, World
+from hal.sim.synthetic import straight_world
+from hal.sim.world import World
 from missions.errors import BackendError
 
 FLOOR = (200, 200, 200)
@@ -30,18 +31,7 @@ BLUE = (40, 70, 200)
 
 def make_world(mpp: float = 0.002) -> World:
     """3 m x 1.2 m: a tape along world x at y = 0 and a blue patch (office 0) for 0.05 <= x <= 0.25."""
-    w, h = round(3.0 / mpp), round(1.2 / mpp)
-    image = np.empty((h, w, 3), np.uint8)
-    image[:] = FLOOR
-    xs = (np.arange(w) - (w - 1) / 2.0) * mpp
-    ys = ((h - 1) / 2.0 - np.arange(h)) * mpp
-    image[np.abs(ys) <= 0.0075] = LINE
-    on_patch = (xs >= 0.05) & (xs <= 0.25)
-    image[:, on_patch] = BLUE
-    label = np.full((h, w), -1, np.int16)
-    label[:, on_patch] = 0
-    path = np.array([[-1.4, 0.0], [1.4, 0.0]])
-    return World(image, mpp, path, [Patch(0, "blue", 0.15, (0.15, 0.0))], (-0.5, 0.0, 0.0), label)
+    return straight_world(mpp=mpp, floor=FLOOR, line=LINE, patch=("blue", BLUE, (0.05, 0.25)), path_x=(-1.4, 1.4))
 
 
 def make_spec(**overrides: object) -> SimSpec:

@@ -10,6 +10,7 @@ import pytest
 from hal.sim.backend import SimBackend
 from hal.sim.camera import PinholeCamera
 from hal.sim.config import SimCamera, SimSpec
+from hal.sim.synthetic import straight_world
 from hal.sim.world import Patch, World
 
 FLOOR = (200, 200, 200)
@@ -19,14 +20,8 @@ LINE = (30, 30, 30)
 def make_world(tapes_y: tuple[float, ...] = (0.0,), *, floor: tuple[int, int, int] = FLOOR, mpp: float = 0.002,
                size_m: tuple[float, float] = (3.0, 1.2)) -> World:
     """A floor with straight tapes along world x at the given y offsets (1.5 cm wide)."""
-    w, h = round(size_m[0] / mpp), round(size_m[1] / mpp)
-    image = np.empty((h, w, 3), np.uint8)
-    image[:] = floor
-    ys = ((h - 1) / 2.0 - np.arange(h)) * mpp
-    for y in tapes_y:
-        image[np.abs(ys - y) <= 0.0075] = LINE
-    path = np.array([[-1.0, tapes_y[0]], [1.0, tapes_y[0]]])
-    return World(image, mpp, path, [], (0.0, 0.0, 0.0), np.full((h, w), -1, np.int16))
+    return straight_world(size_m=size_m, mpp=mpp, floor=floor, line=LINE, tapes_y=tapes_y, path_x=(-1.0, 1.0),
+                          start_pose=(0.0, 0.0, 0.0))
 
 
 def make_spec(**camera: float) -> SimSpec:
