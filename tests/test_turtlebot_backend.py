@@ -7,7 +7,7 @@ import time
 
 import pytest
 from emulators.opencr import OpenCREmulator
-from emulators.rig import drive, frame_folder, robot_spec, wait_for
+from emulators.rig import drive, real_backend, robot_spec, wait_for
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -34,27 +34,13 @@ START_UP = [
 ]
 
 
-@pytest.fixture(scope="module")
-def frames(tmp_path_factory):
-    return frame_folder(tmp_path_factory.mktemp("frames"))
-
-
-@pytest.fixture
-def opencr():
-    with OpenCREmulator() as emu:
-        yield emu
-
-
 def make(emu: OpenCREmulator, frames, **overrides) -> TurtleBotBackend:
-    return TurtleBotBackend(robot_spec("turtlebot", emu.path, **overrides), Capture(frames, loop=True))
+    return real_backend("turtlebot", emu.path, frames, **overrides)
 
 
 @pytest.fixture
-def robot(opencr, frames):
-    backend = make(opencr, frames)
-    backend.start()
-    yield backend
-    backend.close()
+def robot(opencr, backends):
+    return backends("turtlebot", opencr)
 
 
 def test_start_up_sends_exactly_the_opencr_sequence(opencr, robot):

@@ -9,6 +9,8 @@ from typing import Any, Callable
 import cv2
 import numpy as np
 
+from hal.backends import BuildRequest, get_backend
+from hal.base import Backend
 from hal.config import RobotSpec
 
 TICK_S = 0.05
@@ -17,6 +19,13 @@ TICK_S = 0.05
 def robot_spec(backend: str, port: str, **overrides: Any) -> RobotSpec:
     """A robot section for an emulator; a generous reply timeout, as the emulator shares our CPU."""
     return RobotSpec.model_validate({"backend": backend, "port": port, "serial_timeout_s": 0.25, **overrides})
+
+
+def real_backend(name: str, port: str, frames: Path, **overrides: Any) -> Backend:
+    """A real backend (not started) on ``port`` with a camera replaying ``frames``, built as
+    `run-mission` builds it: through the backend table (hal/backends.py)."""
+    robot = robot_spec(name, port, camera={"source": str(frames), "loop": True}, **overrides)
+    return get_backend(name).builder()(BuildRequest(robot=robot, base_dir=frames))
 
 
 def frame_folder(folder: Path, n: int = 4) -> Path:
