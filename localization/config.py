@@ -58,7 +58,7 @@ class Localization(Strict):
         "uniform", description="Initial belief: uniform, or concentrated on `map.start_before`."
     )
     start_confidence: Probability = Field(0.5, description="With prior 'start': belief mass on the start office.")
-    deliver_confidence: Probability = Field(0.5, description="Deliver only when the best office has at least this belief.")
+    deliver_confidence: Probability = Field(0.5, description="Deliver only when the best office has more than this belief (the report: conf > 0.5).")
     min_updates: Annotated[int, Field(ge=0)] = Field(0, description="Deliver only after this many patch readings.")
     uniform_mix: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
         0.0, description="Mix this much uniform belief in after each update, so a wrong belief can recover."
