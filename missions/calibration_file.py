@@ -18,6 +18,7 @@ import yaml
 from pydantic import Field
 
 from missions.errors import MissionError
+from missions.limits import MAX_CALIBRATION_BYTES, check_calibration_counts, read_text
 from missions.schema import Mission
 from missions.yaml_positions import PositionIndex, load_with_positions
 from perception.calibrated import ClassModel, ColourModel
@@ -97,12 +98,13 @@ def load_calibration(path: Path) -> CalibrationFile:
     """Read and validate a calibration file; errors name file:line:column."""
     file = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text(path, MAX_CALIBRATION_BYTES, "calibration file")
     except (OSError, UnicodeDecodeError) as exc:
         raise MissionError(f"cannot read the calibration file ({exc})", where=file) from None
-    data, positions = load_with_positions(text, file)
+    data, positions = load_with_positions(text, file, max_bytes=MAX_CALIBRATION_BYTES)
     if not isinstance(data, dict):
         raise MissionError("expected a mapping of calibration fields at the top level", where=positions.where(()))
+    check_calibration_counts(data, positions.where)
     try:
         cal = CalibrationFile.model_validate(data)
     except pydantic.ValidationError as exc:

@@ -17,6 +17,7 @@ from hal.backends import (
 from hal.sim.config import GeneratedWorld
 from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
+from missions.limits import check_floor_image
 from missions.loaded import LoadedMission
 from missions.schema import Mission, Office
 from missions.yaml_positions import PositionIndex
@@ -81,6 +82,7 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     _check_bands(spec, fail)
     _check_palette(spec, set(colours), fail)
     _check_world_size(spec, fail)
+    check_floor_image(spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
     _check_faults(spec, len(colours), fail)
     return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec)
 

@@ -17,6 +17,7 @@ from pydantic import BaseModel
 
 from missions.checks import resolve
 from missions.errors import MissionError
+from missions.limits import MAX_MISSION_BYTES, check_counts, read_text
 from missions.loaded import LoadedMission
 from missions.schema import Mission
 from missions.yaml_positions import PositionIndex, load_with_positions
@@ -31,7 +32,7 @@ def load_mission(path: str | Path, *, calibration_required: bool = True) -> Load
     path = Path(path)
     file = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text(path, MAX_MISSION_BYTES, "mission file")
     except FileNotFoundError:
         raise MissionError("no such file; expected a mission YAML file", where=file) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -48,6 +49,7 @@ def load_mission_text(
             f"expected a mapping of mission fields at the top level, got {type(data).__name__}",
             where=positions.where(()),
         )
+    check_counts(data, positions.where)  # before validation walks them
     try:
         spec = Mission.model_validate(data)
     except pydantic.ValidationError as exc:

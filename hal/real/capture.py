@@ -29,6 +29,7 @@ import numpy as np
 
 from hal.base import Frame
 from hal.errors import CameraError
+from hal.image_limits import MAX_FRAME_PIXELS, check_file, check_video, read_image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 
@@ -104,7 +105,10 @@ class _FolderReader:
             return False, None
         path = self.paths[self.index]
         self.index += 1
-        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        too_big = check_file(path, MAX_FRAME_PIXELS)  # from the header, before decoding
+        if too_big:
+            raise CameraError(f"camera: image {path}: {too_big}")
+        image = read_image(path, MAX_FRAME_PIXELS)
         if image is None:
             raise CameraError(f"camera: cannot read image {path}")
         return True, image
@@ -227,6 +231,10 @@ class Capture:
             cap = cv2.VideoCapture(str(src.value))
         if not cap.isOpened():
             raise CameraError(f"camera: OpenCV cannot decode the video file {src.value}")
+        too_big = check_video(cap.get(cv2.CAP_PROP_FRAME_WIDTH), cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        if too_big:  # the stream's header, before a frame is decoded
+            cap.release()
+            raise CameraError(f"camera: video file {src.value}: {too_big}")
         recorded = cap.get(cv2.CAP_PROP_FPS)
         if recorded and 1.0 <= recorded <= 1000.0:
             self._replay_fps = float(recorded)

@@ -40,7 +40,9 @@ class Segmentation:
 
 def read_rgb(path: pathlib.Path, where: str) -> np.ndarray:
     """The floor image as RGB; a missing or unreadable file is the user's mistake."""
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
+    from hal.image_limits import MAX_IMAGE_PIXELS, read_image  # refused from the header above the budget
+
+    image = read_image(path, MAX_IMAGE_PIXELS, where=where, field=field) if path.is_file() else None
     if image is None:
         found = "a file that is not a readable image" if path.exists() else "no such file"
         raise ConfigError(f"expected a floor image at {path}, found {found}", where=where, field="sim.world.image")

@@ -21,6 +21,7 @@ import py_trees
 from behaviours.record_lap import RecordLap
 from behaviours.state import PatchTracker
 from hal.base import Backend
+from hal.image_limits import MAX_FRAME_PIXELS, check_file, check_video, read_image
 from hal.sim.config import Lighting
 from missions.calibration_file import calibration_data, write_calibration
 from missions.compiler import (
@@ -30,7 +31,7 @@ from missions.compiler import (
     node,
     stale_camera_guard,
 )
-from missions.errors import CalibrationError, MissionError
+from missions.errors import CalibrationError, MissionError, RunLogError, UsageError
 from missions.loader import LoadedMission
 from missions.runner import RunResult, run_mission
 from perception.calibration import Calibration, LapFrame, LapMismatch, calibrate_lap
@@ -95,21 +96,19 @@ def read_recording(mission: LoadedMission, path: Path) -> list[LapFrame]:
 
 def _logged_frames(path: Path) -> Iterator[tuple[float, np.ndarray]]:
     """(time, RGB image) of each camera frame in a run-mission log (`log.frames_hz` of them a second)."""
-    import base64
-
     from missions.telemetry import channels
-    from missions.telemetry.reader import read_log
+    from missions.telemetry.reader import decode_frame, iter_messages
 
-    frames = read_log(path).messages(channels.CAMERA)
-    if len(frames) < 2:
-        raise CalibrationError(f"{path}: the run log holds {len(frames)} camera frames; log a lap with "
+    count = 0
+    for _topic, frame in iter_messages(path, (channels.CAMERA.topic,)):  # streamed: one frame in memory
+        count += 1
+        t = frame.get("t")
+        if not isinstance(t, (int, float)):
+            raise RunLogError(f"{path}: camera frame {frame.get('seq')} has no time 't'")
+        yield float(t), decode_frame(frame, path)  # RunLogError above the pixel budget, before decoding
+    if count < 2:
+        raise CalibrationError(f"{path}: the run log holds {count} camera frames; log a lap with "
                                "`log: {frames_hz: 20}` in the mission (frames at the tick rate)")
-    for frame in frames:
-        data = np.frombuffer(base64.b64decode(frame["data"]), np.uint8)
-        image = cv2.imdecode(data, cv2.IMREAD_COLOR)
-        if image is None:
-            raise CalibrationError(f"{path}: camera frame {frame.get('seq')} is not a readable image")
-        yield float(frame["t"]), cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
@@ -119,7 +118,10 @@ def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
         if not files:
             raise CalibrationError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)}) in the folder")
         for i, file in enumerate(files):
-            image = cv2.imread(str(file), cv2.IMREAD_COLOR)
+            too_big = check_file(file, MAX_FRAME_PIXELS)  # from the header, before decoding
+            if too_big:
+                raise UsageError(f"{file}: {too_big}")
+            image = read_image(file, MAX_FRAME_PIXELS)
             if image is None:
                 raise CalibrationError(f"{file}: not a readable image")
             yield i / fps, cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
@@ -130,6 +132,9 @@ def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
     try:
         if not capture.isOpened():
             raise CalibrationError(f"{path}: OpenCV cannot read this video")
+        too_big = check_video(capture.get(cv2.CAP_PROP_FRAME_WIDTH), capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        if too_big:  # the stream's header, before a frame is decoded
+            raise UsageError(f"{path}: {too_big}")
         rate = capture.get(cv2.CAP_PROP_FPS) or fps
         i = 0
         while True:

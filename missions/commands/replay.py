@@ -14,12 +14,10 @@ and colour band; needs ``log.frames_hz`` at least the tick rate to see every fra
 
 from __future__ import annotations
 
-import base64
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import py_trees
 
@@ -30,7 +28,7 @@ from missions.compiler import compile_mission, new_state
 from missions.errors import RunLogError, UsageError
 from missions.loader import LoadedMission, load_mission, load_mission_text
 from missions.telemetry import channels as ch
-from missions.telemetry.reader import LoggedRun, read_log
+from missions.telemetry.reader import LoggedRun, decode_frame, read_log
 from perception.classifiers import make_classifier
 from perception.colour import NOTHING, read_colour
 from perception.line import detect_line
@@ -152,7 +150,7 @@ def _outcome(updates: list[PatchReading], colours: tuple[str, ...], targets: tup
 
 def replay_run(run: str | Path, models: str | Path | None = None, *, source: str = "auto") -> ReplayResult:
     """Replay the log ``run`` with the models of mission file ``models`` (default: the logged mission)."""
-    log = read_log(run)
+    log = read_log(run, frames=False)  # frames streamed from the file as the replay reaches them
     start = log.start
     if models is None:
         mission = load_mission_text(start["mission_yaml"], f"{log.path}:/run/start.mission_yaml",
@@ -170,7 +168,7 @@ def replay_run(run: str | Path, models: str | Path | None = None, *, source: str
 def replay_log(log: LoggedRun, mission: LoadedMission, models_from: str, *, source: str = "auto") -> ReplayResult:
     ticks = log.messages(ch.PERCEPTION)
     poses = log.messages(ch.POSE)
-    frames = {m["seq"]: m for m in log.messages(ch.CAMERA)}
+    frames = log.frames()
     used = [p["frame_seq"] for p in ticks if p["new_frame"]]
     coverage = sum(seq in frames for seq in used) / len(used) if used else 0.0
     if source == "auto":
@@ -307,8 +305,7 @@ class _Replayer:
         frame = self.frames.get(tick["frame_seq"])
         if frame is None:
             return None  # not logged: as if no new frame came
-        data = np.frombuffer(base64.b64decode(frame["data"]), np.uint8)
-        image = cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        image = decode_frame(frame, "the run log")  # refused above the pixel budget, before decoding
         perception = self.spec.perception
         line = detect_line(image, perception.line)
         colour = self.classifier.classify_detail(read_colour(image, perception.colour)).colour

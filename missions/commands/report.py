@@ -43,7 +43,7 @@ def default_out_dir(log_path: Path) -> Path:
 
 def make_report(run: str | Path, out_dir: str | Path | None = None) -> Report:
     """Write the figures and ``summary.txt`` for the log ``run``; return the summary and the files."""
-    log = read_log(run)
+    log = read_log(run, frames=False)  # the report counts frames; their images stay on disk
     out = Path(out_dir) if out_dir is not None else default_out_dir(log.path)
     plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)

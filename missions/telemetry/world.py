@@ -40,6 +40,9 @@ def world_sketch(world: Any) -> dict[str, Any]:
 
 def floor_image(sketch: dict[str, Any]) -> np.ndarray:
     """The sketch's floor as an RGB uint8 array."""
-    data = np.frombuffer(base64.b64decode(sketch["floor_png"]), np.uint8)
-    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR)
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    from hal.image_limits import MAX_IMAGE_PIXELS
+    from missions.telemetry.reader import (
+        decode_frame,  # refused from its header above the floor budget
+    )
+
+    return decode_frame(sketch, "the run log's /world", 4 * MAX_IMAGE_PIXELS, key="floor_png", what="floor sketch")
