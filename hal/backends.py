@@ -116,7 +116,7 @@ def backends() -> dict[str, BackendEntry]:
             entry = ep.load()
         except Exception:  # noqa: BLE001 - a broken plug-in must not take the others down
             continue
-        if isinstance(entry, BackendEntry):
+        if isinstance(entry, BackendEntry) and entry.name not in table:  # by its own name, too
             table[entry.name] = entry
     return table
 

@@ -142,15 +142,18 @@ def test_frames_are_rgb_uint8_with_rising_seq_and_stamps_on_the_backend_clock(st
     assert seen[-1].seq > seen[0].seq  # new frames keep coming
 
 
-@pytest.mark.parametrize("v,w", [(5.0, 50.0), (-3.0, -9.0), (float("nan"), 1e9), (float("inf"), float("-inf"))])
+@pytest.mark.parametrize("v,w", [(5.0, 50.0), (-3.0, -9.0), (float("nan"), 1e9), (0.1, float("nan")),
+                                 (float("inf"), float("-inf"))])
 def test_commands_are_clamped_to_the_platform_limits(started: Subject, v: float, w: float) -> None:
     backend = started.backend
     backend.command(v, w)
     lin, ang = backend.last_command
     assert math.isfinite(lin) and math.isfinite(ang)
     assert abs(lin) <= backend.max_linear + 1e-9 and abs(ang) <= backend.max_angular + 1e-9
-    if v != v:
+    if math.isnan(v):
         assert lin == 0.0  # NaN is no command
+    if math.isnan(w):
+        assert ang == 0.0
     run(started, 0.15, v, w)
     dv, dw = started.wheels()
     assert abs(dv) <= backend.max_linear + 1e-3 and abs(dw) <= backend.max_angular + 1e-2

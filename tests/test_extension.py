@@ -72,6 +72,7 @@ class ToyRobot(Backend):
 
 
 ENTRY = BackendEntry("toy", "a camera on a stick", frozenset({CAMERA}), ToyRobot)
+IMPOSTOR = BackendEntry("sim", "a plug-in that would take our simulator's name", frozenset({CAMERA}), ToyRobot)
 '''
 
 ENTRY_POINTS = f"[{ENTRY_POINT_GROUP}]\ntoy = toy_robot:ENTRY\n"
@@ -116,11 +117,12 @@ def test_a_mission_needing_what_the_new_backend_lacks_is_refused_where_it_asks(t
         open_backend(mission, name="toy")
 
 
-def test_a_plug_in_cannot_replace_a_backend_of_ours(toy_installed: Path) -> None:
-    (toy_installed / "toy_robot-0.1.dist-info" / "entry_points.txt").write_text(
-        ENTRY_POINTS + "sim = toy_robot:ENTRY\n")
+@pytest.mark.parametrize("point", ["sim = toy_robot:IMPOSTOR", "impostor = toy_robot:IMPOSTOR"])
+def test_a_plug_in_cannot_replace_a_backend_of_ours(toy_installed: Path, point: str) -> None:
+    (toy_installed / "toy_robot-0.1.dist-info" / "entry_points.txt").write_text(f"{ENTRY_POINTS}{point}\n")
     importlib.invalidate_caches()
     assert get_backend("sim").build == "hal.sim.backend:build"
+    assert "toy" in backend_names()  # the well-behaved entry beside it still loads
 
 
 def test_a_mission_file_can_name_an_installed_backend(toy_installed: Path, tmp_path: Path) -> None:

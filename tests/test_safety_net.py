@@ -18,11 +18,11 @@ from emulators.rig import drive, wait_for
 
 from behaviours.localize import BayesUpdate
 from behaviours.registry import node_types
-from behaviours.state import DeliveryRecord, MissionState
+from behaviours.state import MissionState
 from hal.real.diffdrive import LSB_PER_MPS, XM430_VELOCITY_LIMIT, wheel_speeds
 from localization.bayes import Estimate
 from localization.config import Localization
-from missions.compiler import node
+from missions.compiler import new_state, node
 from missions.errors import MissionError
 from missions.loader import load_mission
 from missions.testing import SimRig
@@ -77,7 +77,8 @@ def bayes(**settings: object) -> tuple[BayesUpdate, MissionState, ScriptedFilter
     """A BayesUpdate with the seed mission's localization (``settings`` override), on a fake state."""
     cfg = Localization.model_validate({**SEED.spec.localization.model_dump(), **settings})
     filt = ScriptedFilter()
-    state = MissionState(filter=filt, targets=(4, 6, 8), n_offices=12)  # type: ignore[arg-type]
+    state = new_state(SEED)  # the seed's run state: targets 4, 6, 8 on 12 offices
+    state.filter = filt  # type: ignore[assignment]
     leaf = BayesUpdate("Bayes update", cfg)
     leaf.setup(hal=Clock(), state=state)
     return leaf, state, filt
@@ -92,7 +93,10 @@ def read_patch(leaf: BayesUpdate, state: MissionState, filt: ScriptedFilter, off
 
 def test_an_office_already_delivered_is_never_queued_again() -> None:
     leaf, state, filt = bayes()
-    state.deliveries.append(DeliveryRecord(4, 0.99, 1.0, 4))
+    read_patch(leaf, state, filt, 4, 0.99)
+    assert state.pending is not None and state.pending.office == 4
+    state.finish_delivery(1.0)  # what FinishDelivery does once the delivery manoeuvre is over
+    assert state.delivered_offices == [4]
     read_patch(leaf, state, filt, 4, 0.99)
     assert state.pending is None  # 4 is a target, but done
     read_patch(leaf, state, filt, 6, 0.99)
@@ -155,10 +159,12 @@ def test_the_emulated_wheels_follow_the_clamped_arc(xm430, backends) -> None:
     assert w / v == pytest.approx(7.0, rel=0.02)
 
 
-def test_a_clamped_sharp_turn_keeps_its_curvature_on_the_turtlebot_backend(backends) -> None:
-    backend = backends("turtlebot")
-    lin, ang = backend.clamp(0.2, 1.4)
-    assert lin < 0.2 and ang / lin == pytest.approx(7.0, rel=0.03)  # 0.01 m/s and 0.01 rad/s units
+@pytest.mark.parametrize("v,w", [(0.2, 1.4), (0.26, 0.9), (-0.2, 1.0)])
+def test_a_clamped_sharp_turn_keeps_its_curvature_on_the_turtlebot_backend(backends, v: float, w: float) -> None:
+    backend = backends("turtlebot")  # not started: clamping is arithmetic
+    lin, ang = backend.clamp(v, w)
+    assert abs(lin) < abs(v)
+    assert ang / lin == pytest.approx(w / v, rel=0.03)  # the firmware's 0.01 m/s and 0.01 rad/s units: ~2%
 
 
 # --------------------------------------------------- located errors: line AND column, optional keys
@@ -247,7 +253,11 @@ BUSY = {
     "OdometryTurn": {"deg": 90.0},
     "CrossPatch": {"mode": "timed", "duration_s": 5.0},
     "DoubleCheck": {"duration_s": 5.0},
+    "DriveDistance": {"m": 2.0, "speed": 0.1},
+    "TurnBy": {"deg": 90.0},
 }
+#: Motion nodes that finish on their first tick, stopping the wheels themselves (nothing to pre-empt).
+INSTANT = {"FailTask"}
 #: Motion nodes that hold the wheels at zero while running (nothing to interrupt).
 STILL = {"Halt", "WhileLifted"}
 MOVING = sorted(name for name, nt in node_types().items() if getattr(nt.cls, "moves", False))
@@ -259,6 +269,8 @@ def test_every_motion_node_is_covered() -> None:
 
 @pytest.mark.parametrize("type_name", MOVING)
 def test_pre_empting_a_motion_node_leaves_a_zero_command(type_name: str) -> None:
+    if type_name in INSTANT:
+        pytest.skip(f"{type_name} finishes on its first tick")
     rig = SimRig.from_mission(LAB_PATH, seed=1)
     try:
         if type_name == "SearchLine":  # look away from the tape first, so that there is something to search for
