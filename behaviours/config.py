@@ -21,9 +21,9 @@ class Strict(BaseModel):
 
 class Controller(Strict):
     kind: Literal["p", "pd", "pid"] = Field("p", description="Line controller type.")
-    kp: NonNegative = Field(description="rad/s per pixel of line error.")
-    ki: NonNegative = Field(0.0, description="rad/s per pixel-second.")
-    kd: NonNegative = Field(0.0, description="rad/s per pixel/second.")
+    kp: NonNegative = Field(description="rad/s per unit of line error (line_following.error: a metre or a pixel).")
+    ki: NonNegative = Field(0.0, description="rad/s per unit of error times seconds.")
+    kd: NonNegative = Field(0.0, description="rad/s per unit of error per second.")
     max_angular: Positive = Field(1.0, description="Clamp on the controller's angular command, rad/s.")
 
 
@@ -56,9 +56,19 @@ class LostLine(Strict):
 class LineFollowing(Strict):
     controller: Controller = Field(description="The controller that turns line error into an angular command.")
     cruise_speed: Annotated[float, Field(gt=0.0, le=0.26)] = Field(description="Forward speed, m/s.")
-    setpoint_px: NonNegative = Field(320.0, description="Image column where the line should be.")
+    error: Literal["px", "m"] = Field(
+        "px", description="'m': the line's sideways offset on the floor in metres, through robot.camera's optics "
+        "and mount, so one set of gains holds for every lens and tilt; 'px': image columns from setpoint_px "
+        "(the report's, tied to one camera)."
+    )
+    setpoint_px: NonNegative = Field(320.0, description="'px': image column where the line should be.")
+    setpoint_m: float = Field(0.0, description="'m': where the line should be, metres left of the robot's centreline.")
     slow_down: NonNegative = Field(
         0.0, description="Reduce speed by this fraction at full-scale error (0 = constant speed)."
+    )
+    full_scale_m: Positive = Field(
+        0.084, description="'m': the full-scale error, metres ('px': half the image width; 0.084 m is that for "
+        "the course camera)."
     )
     lost_line: LostLine = Field(LostLine(), description="What to do when the line is not seen.")
 

@@ -14,6 +14,10 @@ from behaviours.base import MissionBehaviour
 from behaviours.config import Crossing, LineFollowing
 from behaviours.state import LineSighting
 from hal.base import Odometry
+from hal.camera_model import CameraModel
+from hal.config import CameraDevice
+from perception.config import Band, LineDetector
+from perception.line import band_rows
 
 Status = py_trees.common.Status
 
@@ -41,9 +45,14 @@ class FollowLine(MissionBehaviour):
 
     moves = True
 
-    def __init__(self, name: str, cfg: LineFollowing) -> None:
+    def __init__(self, name: str, cfg: LineFollowing, camera: CameraModel | None = None,
+                 band: Band | None = None) -> None:
         super().__init__(name)
         self.cfg = cfg
+        # error 'm': the line's floor point through this camera (default: robot.camera's default, the
+        # course camera) at the middle row of the line band (default: perception.line's default)
+        self.camera = camera if camera is not None else CameraModel.from_device(CameraDevice())
+        self.band = band if band is not None else LineDetector().band
         self._integral = 0.0
         self._last_error: float | None = None
         self._last_time: float | None = None
@@ -76,7 +85,8 @@ class FollowLine(MissionBehaviour):
             state.event(now, "line_found", lost_s=now - self._lost_since)
             self._lost_since = None
         c = self.cfg.controller
-        error = self.cfg.setpoint_px - line.position_px
+        width = state.frame.image.shape[1] if state.frame is not None else 640
+        error, full_scale = self._error(line.position_px, width, state.frame.image.shape[0] if state.frame is not None else 480)
         angular = c.kp * error
         if c.kind in ("pd", "pid") and self._last_error is not None and self._last_time is not None:
             dt = now - self._last_time
@@ -90,11 +100,23 @@ class FollowLine(MissionBehaviour):
             angular += c.ki * self._integral
         self._last_error, self._last_time = error, now
         angular = max(-c.max_angular, min(c.max_angular, angular))
-        half_width = state.frame.image.shape[1] / 2.0 if state.frame is not None else 320.0
-        speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / half_width))
+        speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / full_scale))
         self.hal.command(speed, angular)
-        self.feedback_message = f"error {error:+.1f} px"
+        self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING
+
+    def _error(self, position_px: float, width: int, height: int) -> tuple[float, float]:
+        """(line error, full-scale error): image columns from the set-point, or metres on the floor
+        sideways (left positive) at the line band's middle row, through the camera model."""
+        if self.cfg.error == "px":
+            return self.cfg.setpoint_px - position_px, width / 2.0
+        rows = band_rows(height, self.band)
+        scale = self.camera.width / width  # frames of another size than the model's: same field of view
+        v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
+        _, left = self.camera.floor_point(position_px * scale, v)
+        if left != left:  # the band row is above the horizon: no floor point
+            left = (self.camera.cx - position_px * scale) / self.camera.f * self.camera.z_m
+        return left - self.cfg.setpoint_m, self.cfg.full_scale_m
 
 
 class DriveFor(MissionBehaviour):

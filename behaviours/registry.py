@@ -58,6 +58,15 @@ from behaviours.motion import (
 from behaviours.perceive import Perceive
 from behaviours.record_lap import RecordLap
 from behaviours.search import LineLost, SearchLine
+from behaviours.tasks import (
+    DriveDistance,
+    FailTask,
+    Signal,
+    StartTask,
+    TaskPending,
+    TurnBy,
+)
+from hal.camera_model import CameraModel
 from localization.config import Localization
 
 Status = py_trees.common.Status
@@ -94,9 +103,12 @@ class NodeType:
     writes: tuple[str, ...] = ()
     summary: str = ""
     condition: bool = False
+    defaults_from: Callable[[BuildContext], Any] | None = None  # settings made from the mission (not one section)
 
     def defaults(self, context: BuildContext) -> Any:
         """The settings from the mission section (or the Params model's own defaults)."""
+        if self.defaults_from is not None:
+            return self.defaults_from(context)
         if self.section is not None:
             value: Any = context.sections
             for part in self.section.split("."):
@@ -141,15 +153,25 @@ def settings(type_name: str, context: BuildContext, params: dict[str, Any] | Non
         return nt.Params.model_validate(params or {})
     if not params:
         return base
-    merged = {**base.model_dump(), **params}
-    return nt.Params.model_validate(merged)
+    return nt.Params.model_validate(_deep_merge(base.model_dump(), params))
+
+
+def _deep_merge(base: Any, over: Any) -> Any:
+    """``over`` on top of ``base``: mappings merge key by key, anything else replaces."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        return {**base, **{k: _deep_merge(base.get(k), v) for k, v in over.items()}}
+    return over
 
 
 def build(type_name: str, name: str, context: BuildContext, params: dict[str, Any] | None = None,
           ) -> py_trees.behaviour.Behaviour:
     """A new node of ``type_name`` called ``name``, configured from ``context`` and ``params``."""
     nt = node_type(type_name)
-    return nt.make(name, settings(type_name, context, params), context)
+    cfg = settings(type_name, context, params)
+    node = nt.make(name, cfg, context)
+    node.node_type = type_name  # type: ignore[attr-defined]  # what the tree views export and import
+    node.node_settings = cfg  # type: ignore[attr-defined]
+    return node
 
 
 # ---------------------------------------------------------------- parameters
@@ -171,6 +193,23 @@ class HaltParams(_Params):
 
 class DurationParams(_Params):
     s: float = Field(gt=0.0, description="Seconds.")
+
+
+class TaskParams(_Params):
+    task: int = Field(ge=0, description="Index of the task (0 = the mission's first).")
+
+
+class DistanceParams(_Params):
+    m: float = Field(ge=-5.0, le=5.0, description="Distance, metres (negative: backwards).")
+    speed: float = Field(0.1, gt=0.0, le=0.26, description="Speed, m/s.")
+
+
+class StaleParams(_Params):
+    max_age_s: float = Field(gt=0.0, description="Frames older than this count as stale, seconds.")
+
+
+class LostParams(_Params):
+    after_s: float = Field(gt=0.0, description="No frame has shown the line for this long, seconds.")
 
 
 class RecordLapParams(_Params):
@@ -201,7 +240,8 @@ register(NodeType("Perceive", Perceive, _perceive, reads=("pending", "searching"
 register(NodeType("RecordLap", RecordLap, _record_lap, RecordLapParams,
                   reads=("tracker", "finished"), writes=(*_FRAME, "tracker", "finished", "failure", "events"),
                   summary="a calibration lap's Perceive: patches far from floor and tape, every frame recorded"))
-register(NodeType("CameraStale", CameraStale, lambda n, p, c: CameraStale(n, p), section="safety.stale_frame_s",
+register(NodeType("CameraStale", CameraStale, lambda n, p, c: CameraStale(n, p.max_age_s), StaleParams,
+                  defaults_from=lambda c: StaleParams(max_age_s=c.sections.safety.stale_frame_s),
                   reads=("frame_age",), writes=("events",), condition=True,
                   summary="the newest frame is older than safety.stale_frame_s"))
 register(NodeType("MissionDone", MissionDone, lambda n, p, c: MissionDone(n, p), StopWhen, "stop_when",
@@ -213,16 +253,25 @@ register(NodeType("NewPatch", NewPatch, lambda n, p, c: NewPatch(n), reads=("tra
                   summary="on a patch not read yet"))
 register(NodeType("OnPatch", OnPatch, lambda n, p, c: OnPatch(n), reads=("tracker",), condition=True,
                   summary="on a patch"))
-register(NodeType("LineLost", LineLost, lambda n, p, c: LineLost(n, p), section="line_following.lost_line.timeout_s",
+register(NodeType("LineLost", LineLost, lambda n, p, c: LineLost(n, p.after_s), LostParams,
+                  defaults_from=lambda c: LostParams(after_s=c.sections.line_following.lost_line.timeout_s),
                   reads=("tracker", "pending", "line_lost_crossing", "line_seen"), condition=True,
                   summary="no frame has shown the line for lost_line.timeout_s"))
 register(NodeType("Lifted", Lifted, lambda n, p, c: Lifted(n, p), LiftDetection, "safety.lift",
                   writes=("lifted", "events"), condition=True, summary="the IMU says the robot is off the floor"))
 register(NodeType("WhileLifted", WhileLifted, lambda n, p, c: WhileLifted(n), reads=("tracker", "pending", "updates"),
-                  writes=("lifted", "pending", "filter", "updates_at_lift", "line_seen", "line_lost_crossing",
+                  writes=("lifted", "pending", "tasks", "filter", "updates_at_lift", "line_seen", "line_lost_crossing",
                           "tracker", "events"),
                   summary="wheels at zero; the belief, a pending delivery and the last line sighting go"))
-register(NodeType("FollowLine", FollowLine, lambda n, p, c: FollowLine(n, p), LineFollowing, "line_following",
+def _follow_line(name: str, cfg: LineFollowing, context: BuildContext) -> FollowLine:
+    """With error 'm' the line is read through the mission's camera (robot.camera) at its line band."""
+    robot, perception = getattr(context.sections, "robot", None), getattr(context.sections, "perception", None)
+    camera = CameraModel.from_device(robot.camera) if robot is not None else None
+    band = perception.line.band if perception is not None else None
+    return FollowLine(name, cfg, camera, band)
+
+
+register(NodeType("FollowLine", FollowLine, _follow_line, LineFollowing, "line_following",
                   reads=("new_frame", "line", "frame"), writes=("failure", "events"),
                   summary="P/PD/PID on the line position"))
 register(NodeType("CrossPatch", CrossPatch, lambda n, p, c: CrossPatch(n, p), Crossing, "crossing",
@@ -237,10 +286,10 @@ register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNod
                   summary="creep, then a majority of fresh readings"))
 register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p), Localization, "localization",
                   reads=("last_checked_colour", "search_moved", "updates_at_lift", "deliveries", "targets"),
-                  writes=("tracker", "filter", "search_moved", "updates", "pending", "events"),
+                  writes=("tracker", "filter", "search_moved", "updates", "pending", "tasks", "events"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
-                  writes=("pending", "deliveries", "events"), summary="mark the pending delivery done"))
+                  writes=("pending", "deliveries", "tasks", "events"), summary="mark the pending delivery done"))
 register(NodeType("Halt", Halt, lambda n, p, c: Halt(n, _STATUS[p.status]), HaltParams,
                   summary="wheels at zero"))
 register(NodeType("DriveFor", DriveFor, lambda n, p, c: DriveFor(n, p.speed, p.s), DriveParams,
@@ -250,6 +299,20 @@ register(NodeType("TimedTurn", TimedTurn, lambda n, p, c: TimedTurn(n, math.radi
 register(NodeType("OdometryTurn", OdometryTurn, lambda n, p, c: OdometryTurn(n, math.radians(p.deg), p.rate),
                   TurnParams, reads=("pending",), writes=("pending", "events"),
                   summary="turn in place to an angle from the delivery's start heading"))
+
+register(NodeType("TaskPending", TaskPending, lambda n, p, c: TaskPending(n, p.task), TaskParams, reads=("pending",),
+                  condition=True, summary="this task is the one decided"))
+register(NodeType("StartTask", StartTask, lambda n, p, c: StartTask(n, p.task), TaskParams, reads=("tasks",),
+                  writes=("tasks", "events"), summary="the task runs (again, after a retriable failure)"))
+register(NodeType("FailTask", FailTask, lambda n, p, c: FailTask(n, p.task), TaskParams, reads=("tasks",),
+                  writes=("tasks", "pending", "task_failure", "failure", "events"),
+                  summary="the task's actions failed: retry, skip (optional) or fail the mission"))
+register(NodeType("TurnBy", TurnBy, lambda n, p, c: TurnBy(n, math.radians(p.deg), p.rate), TurnParams,
+                  summary="turn in place by an angle (odometry)"))
+register(NodeType("DriveDistance", DriveDistance, lambda n, p, c: DriveDistance(n, p.m, p.speed), DistanceParams,
+                  summary="drive straight a distance (odometry)"))
+register(NodeType("Signal", Signal, lambda n, p, c: Signal(n), writes=("events",),
+                  summary="the buzzer where the backend has one, else an event"))
 
 
 @dataclass

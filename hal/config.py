@@ -53,7 +53,8 @@ class CameraDevice(Strict):
         "Keys given next to it (hfov_deg, mount.pitch_deg, ...) override the preset's."
     )
     source: int | str = Field(
-        0, description="Device index, /dev/videoN, GStreamer pipeline, video file, or image folder "
+        0, description="Device index, /dev/videoN, 'libcamera' (the Raspberry Pi camera through GStreamer's "
+        "libcamerasrc in sensor_mode, scaled to width x height), GStreamer pipeline, video file, or image folder "
         "(a relative file or folder is taken from the mission's folder)."
     )
     width: Annotated[int, Field(ge=16, le=4096)] = Field(640, description="Requested image width, pixels.")
@@ -70,7 +71,7 @@ class CameraDevice(Strict):
         "vertical follows from width/height)."
     )
     mount: CameraMount = Field(CameraMount(), description="Where the camera sits and how it is tilted.")
-    sensor_mode: str | None = Field(
+    sensor_mode: Annotated[str, Field(pattern=r"^[0-9]+[x:][0-9]+$")] | None = Field(
         FULL_FIELD_SENSOR_MODE, description="Raspberry Pi camera (libcamera): the sensor mode to capture in, "
         "WIDTHxHEIGHT, scaled to width x height afterwards. Default: the IMX219's full-field binned mode, so "
         "the field of view is the lens's; null lets libcamera choose (at 640x480 it crops the centre)."

@@ -14,12 +14,20 @@ from hal.backends import (
     backend_names,
     get_backend,
 )
-from hal.sim.config import GeneratedWorld
+from hal.sim.config import CAMERA_GEOMETRY, GeneratedWorld
 from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
 from missions.limits import check_floor_image
-from missions.loaded import LoadedMission
-from missions.schema import Mission, Office
+from missions.loaded import LoadedMission, PlannedTask
+from missions.schema import (
+    DriveAction,
+    Mission,
+    Office,
+    ReturnTo,
+    Task,
+    TurnAction,
+    WaitAction,
+)
 from missions.yaml_positions import PositionIndex
 from perception.config import NearestColours
 
@@ -68,9 +76,23 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
             return int(ref)
         raise fail(f"office '{ref}' is not on the map; expected an index 0..{len(colours) - 1} or one of the labels", *field)
 
-    targets = [office_index(t, "targets", i) for i, t in enumerate(spec.targets)]
-    if len(set(targets)) != len(targets):
-        raise fail("a target is listed twice", "targets")
+    if (spec.targets is None) == (spec.tasks is None):
+        raise fail("expected either targets (offices to deliver to) or tasks (what to do where), not "
+                   + ("both" if spec.targets is not None else "neither"), *(("tasks",) if spec.tasks else ()))
+    if len(spec.tasks or ()) > MAX_TASKS:
+        raise fail(f"{len(spec.tasks or ())} tasks; expected at most {MAX_TASKS} (the limit)", "tasks")
+    if spec.targets is not None:
+        targets = [office_index(t, "targets", i) for i, t in enumerate(spec.targets)]
+        if len(set(targets)) != len(targets):
+            raise fail("a target is listed twice", "targets")
+        tasks = tuple(PlannedTask(t, "deliver", "deliver") for t in targets)
+    else:
+        tasks = tuple(_plan(task, office_index(task.at, "tasks", i, "at"), office_index, i)
+                      for i, task in enumerate(spec.tasks or ()))
+        targets = [task.office for task in tasks if task.kind == "deliver"]
+    finish_office = None
+    if isinstance(spec.finish, ReturnTo):
+        finish_office = office_index(spec.finish.return_to, "finish", "return_to")
     start = office_index(spec.map.start_before, "map", "start_before")
 
     if spec.robot.backend not in backend_names():
@@ -79,12 +101,40 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     missing_capability(spec, get_backend(spec.robot.backend), fail)  # e.g. a lift guard on a robot with no IMU
     _check_state_model(spec, fail)
     _check_measurement_model(spec, set(colours), known, fail)
+    _check_one_camera(positions, fail)
     _check_bands(spec, fail)
     _check_palette(spec, set(colours), fail)
     _check_world_size(spec, fail)
     check_floor_image(spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
     _check_faults(spec, len(colours), fail)
-    return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec)
+    return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec,
+                         tasks, spec.tasks is not None, finish_office)
+
+
+#: A mission may list at most this many tasks.
+MAX_TASKS = 100
+
+
+def _plan(task: Task, office: int, office_index: Any, i: int) -> PlannedTask:
+    """A task as the compiler builds it: its kind, its steps, where it goes when it fails."""
+    back = office_index(task.on_failure.return_to, "tasks", i, "on_failure", "return_to") if task.on_failure else None
+    common = {"side": task.side, "optional": task.optional, "retries": task.retries, "timeout_s": task.timeout_s,
+              "on_failure_office": back}
+    do = task.do
+    if isinstance(do, str):
+        return PlannedTask(office, do, do + (" (right)" if task.side == "right" and do != "signal" else ""), **common)
+    if isinstance(do, WaitAction):
+        return PlannedTask(office, "wait", f"wait {do.wait.s:g} s", steps=(("wait", do.wait.s),), **common)
+    steps: list[tuple[str, float]] = []
+    for step in do:
+        if isinstance(step, TurnAction):
+            steps.append(("turn", step.turn.deg))
+        elif isinstance(step, DriveAction):
+            steps.append(("drive", step.drive.m))
+        else:
+            steps.append(("pause", step.pause.s))
+    return PlannedTask(office, "actions", ", ".join(f"{verb} {value:g}" for verb, value in steps), steps=tuple(steps),
+                       **common)
 
 
 def needed_capabilities(spec: Mission) -> dict[str, tuple[str, ...]]:
@@ -187,6 +237,19 @@ def _check_bands(spec: Mission, fail: Any) -> None:
     width = spec.sim.camera.width
     if sp >= width:
         raise fail(f"setpoint {sp} is outside the {width}-pixel-wide image", "line_following", "setpoint_px")
+
+
+#: Where the camera keys that used to be under sim.camera live now.
+MOVED_CAMERA_KEYS = {"x_m": "mount.x_m", "z_m": "mount.z_m", "pitch_deg": "mount.pitch_deg"}
+
+
+def _check_one_camera(positions: PositionIndex, fail: Any) -> None:
+    """The camera's optics and mount are declared once, under robot.camera; sim.camera holds lens effects."""
+    for key in CAMERA_GEOMETRY:
+        if ("sim", "camera", key) in positions.values:
+            moved = MOVED_CAMERA_KEYS.get(key, key)
+            raise fail(f"the camera is declared once, under robot.camera: move this to robot.camera.{moved} "
+                       "(sim.camera keeps only simulation effects such as vignetting)", "sim", "camera", key)
 
 
 def _check_palette(spec: Mission, used: set[str], fail: Any) -> None:

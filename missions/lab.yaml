@@ -59,10 +59,14 @@ localization:
     relocalize_mix: 0.5
 
 line_following:
-  controller: {kind: pd, kp: 0.008, kd: 0.0008, max_angular: 1.5}
+  # The error is the line's sideways offset on the floor (metres, through robot.camera), so these
+  # gains hold for any lens and tilt. They are the old 0.008 and 0.0008 rad/s per pixel of the
+  # course camera (1 px = 0.262 mm on the floor there).
+  error: m
+  controller: {kind: pd, kp: 30.5, kd: 3.05, max_angular: 1.5}
   cruise_speed: 0.18
-  setpoint_px: 320
-  slow_down: 0.5
+  setpoint_m: 0.0
+  slow_down: 0.5          # at full_scale_m (0.084 m) off the line
   lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found
     speed: 0.05
     timeout_s: 4.0
@@ -95,7 +99,12 @@ robot:
   backend: turtlebot
   port: /dev/ttyACM0
   baudrate: 1000000
-  camera: {source: 0, width: 640, height: 480, fps: 30}
+  camera:                 # the one camera description: perception reads through it, the simulator renders it
+    preset: course-sim    # 86 deg, straight down, 0.13 m ahead of the axle, 0.09 m up; the Waffle Pi's own: picam-v2
+    source: 0
+    width: 640
+    height: 480
+    fps: 30
 
 sim:
   world:

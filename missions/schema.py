@@ -10,9 +10,9 @@ errors can point at the offending YAML node.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from behaviours.config import (
     Crossing,
@@ -65,11 +65,77 @@ class RunLogSpec(Strict):
         320, description="Logged frames are scaled to this width, pixels (aspect ratio kept; never enlarged)."
     )
     jpeg_quality: Annotated[int, Field(ge=10, le=100)] = Field(80, description="JPEG quality of logged frames.")
+    frame_format: Literal["jpeg", "png"] = Field(
+        "jpeg", description="'png': lossless frames (larger); with frame_width at the camera's width and frames_hz at "
+        "the tick rate, `--replay-from frames` then reproduces the run exactly (JPEG: readings may move a tick)."
+    )
     flush_s: Annotated[float, Field(gt=0.0, le=60.0)] = Field(
         0.5, description="Write the log to disk at least this often (wall-clock seconds): a crash loses at most this much."
     )
 
 
+
+
+# ---------------------------------------------------------------------- tasks
+
+
+class Seconds(Strict):
+    s: Annotated[float, Field(ge=0.0, le=3600.0)] = Field(description="Seconds.")
+
+
+class WaitAction(Strict):
+    wait: Seconds = Field(description="Stand still this long at the office.")
+
+
+class TurnStep(Strict):
+    deg: Annotated[float, Field(ge=-720.0, le=720.0)] = Field(description="Turn in place by this much (left positive).")
+
+
+class DriveStep(Strict):
+    m: Annotated[float, Field(ge=-5.0, le=5.0)] = Field(description="Drive straight this far (negative: back).")
+
+
+class TurnAction(Strict):
+    turn: TurnStep = Field(description="Turn in place (odometry), degrees.")
+
+
+class DriveAction(Strict):
+    drive: DriveStep = Field(description="Drive straight (odometry), metres.")
+
+
+class PauseAction(Strict):
+    pause: Seconds = Field(description="Stand still, seconds.")
+
+
+Step = Union[TurnAction, DriveAction, PauseAction]
+
+
+class ReturnTo(Strict):
+    return_to: int | str = Field(description="Stop on this office's patch (index or label).")
+
+
+class Laps(Strict):
+    laps: Annotated[float, Field(gt=0.0, le=1000.0)] = Field(description="Stop after this many laps.")
+
+
+class Task(Strict):
+    """One thing to do at one office. Tasks are done in order: an office whose task is not next is passed."""
+
+    at: int | str = Field(description="The office (index or label).")
+    do: Literal["deliver", "pickup", "signal"] | WaitAction | list[Step] = Field(
+        description="'deliver' (the mission's delivery manoeuvre), 'pickup' (the same, recorded as a pick-up), "
+        "'signal' (the buzzer where the backend has one, else an event), {wait: {s: N}}, or a list of "
+        "actions: turn: {deg: D}, drive: {m: D}, pause: {s: N}."
+    )
+    side: Literal["left", "right"] = Field("left", description="deliver/pickup: the office is on this side of the tape.")
+    optional: bool = Field(False, description="A failed optional task is skipped; a failed critical one ends the mission.")
+    retries: Annotated[int, Field(ge=0, le=10)] = Field(0, description="Try the task's actions again this many times.")
+    timeout_s: Annotated[float, Field(gt=0.0, le=3600.0)] | None = Field(
+        None, description="The task fails if its actions take longer than this (simulated or wall seconds)."
+    )
+    on_failure: ReturnTo | None = Field(
+        None, description="When this critical task fails: go to that office and stop there (take the mail back)."
+    )
 
 
 # -------------------------------------------------------------------- mission
@@ -79,7 +145,13 @@ class Mission(Strict):
     name: str = Field(description="Human name of the mission.")
     description: str = Field("", description="Free text.")
     map: MapSpec = Field(description="The topological map.")
-    targets: list[int | str] = Field(min_length=1, description="Offices to deliver to (index or label).")
+    targets: list[int | str] | None = Field(
+        None, min_length=1, description="Offices to deliver to (index or label), in any order: shorthand for "
+        "deliver tasks. Give either targets or tasks.")
+    tasks: list[Task] | None = Field(None, min_length=1, description="What to do where, in order.")
+    finish: Literal["stop"] | ReturnTo | Laps = Field(
+        "stop", description="'stop' where the last task ended; {return_to: OFFICE}: then drive on and stop on that "
+        "office's patch; {laps: N}: stop after N laps.")
     colours: ColourSpec = Field(description="How patch colours are recognised.")
     perception: Perception = Field(Perception(), description="Where in the image the line and colour are read.")
     localization: Localization = Field(description="The Bayes filter over offices and when it may deliver.")
@@ -93,4 +165,17 @@ class Mission(Strict):
     runner: Runner = Field(Runner(), description="Tick rate.")
     log: RunLogSpec = Field(RunLogSpec(), description="What the run log records (written unless `run-mission --no-log`).")
     robot: RobotSpec = Field(RobotSpec(), description="Which robot and its devices.")
+    tree: str | dict[str, Any] | None = Field(
+        None, description="The behaviour tree, if not the one the mission's sections make: a BehaviorTree.CPP v4 "
+        "XML file (relative to the mission; `mission show --xml` writes one, Groot2 edits it) or a node "
+        "({Type: {name, children | child, settings}}) composing registered node types (see missions/trees.py).")
     sim: SimSpec = Field(description="The simulated world (used with --sim or robot.backend: sim).")
+
+    @model_validator(mode="after")
+    def _one_camera(self) -> "Mission":
+        """The simulator renders the robot's camera: ``robot.camera``'s optics and mount fill ``sim.camera``
+        (a mission file may not set them there: missions/checks.py says where they moved)."""
+        camera = self.sim.camera.resolved(self.robot.camera)
+        if camera is self.sim.camera:
+            return self
+        return self.model_copy(update={"sim": self.sim.model_copy(update={"camera": camera})})

@@ -43,6 +43,8 @@ NOTHING = "nothing"
 FLOOR_BRIGHTNESS = 0.75
 #: ``read_floor``: fewer floor pixels than this fraction of the band gives None.
 MIN_FLOOR_FRACTION = 0.2
+#: ``read_floor(tight=True)``: keep pixels down to this many noise sigmas below the floor's 90th percentile.
+TIGHT_SIGMAS = 2.5
 #: Guard against a dark (or zero) floor reading blowing up the gains.
 _MIN_FLOOR_LEVEL = 1.0
 
@@ -53,11 +55,14 @@ def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
     return np.array(cv2.mean(band)[:3], dtype=np.float64)
 
 
-def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45.0) -> np.ndarray | None:
+def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45.0, *,
+               tight: bool = False) -> np.ndarray | None:
     """Mean RGB of the band's bright, unsaturated pixels (the floor), None if too few.
 
     Used between patches to follow lighting drift; on a washed-out light patch it would
-    return the patch, so call it only while no patch is being read.
+    return the patch, so call it only while no patch is being read. ``tight``: only pixels
+    within the sensor noise of the floor's level, so the tape's blurred edges do not darken
+    the reading when the tape fills much of the band (a narrow lens looking straight down).
     """
     band = sampled_rows(image, reading.band)
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
@@ -69,6 +74,14 @@ def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45
     mask = cv2.bitwise_and(unsaturated, dim)
     if cv2.countNonZero(mask) < MIN_FLOOR_FRACTION * grey.size:
         return None
+    if tight:
+        # the floor is the brightest large mode: its noise from the spread at the top of the candidates
+        p75, p90 = grey_percentile(grey, mask, 75.0), grey_percentile(grey, mask, 90.0)
+        noise = max(1.0, (p90 - p75) / 0.61)  # p90 - p75 of a normal distribution is 0.61 sigma
+        near = cv2.threshold(grey, p90 - TIGHT_SIGMAS * noise, 1, cv2.THRESH_BINARY)[1]
+        close = cv2.bitwise_and(mask, near)
+        if cv2.countNonZero(close) >= MIN_FLOOR_FRACTION / 2 * grey.size:
+            mask = close
     return np.array(cv2.mean(band, mask)[:3], dtype=np.float64)
 
 
@@ -144,7 +157,7 @@ class NearestClassifier:
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor colour (the band's bright grey pixels)."""
-        self.observe_floor(read_floor(image, reading))
+        self.observe_floor(read_floor(image, reading, tight=True))
 
     def gains(self) -> np.ndarray:
         """Per-channel gains that map the floor seen now onto the calibration floor."""

@@ -16,6 +16,7 @@ stamped when it arrived on the clock given (a real backend passes its own ``now`
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import time
@@ -33,10 +34,28 @@ from hal.image_limits import MAX_FRAME_PIXELS, check_file, check_video, read_ima
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 
+#: The Raspberry Pi camera on the libcamera stack. libcamerasrc has no sensor-mode setting
+#: (raspberrypi/libcamera#222): libcamera picks the sensor mode from the size asked of it, and
+#: for 640x480 the IMX219 (Pi Camera v2) has a mode that crops the sensor's centre (about 26 x 20
+#: degrees of its 62.2 x 48.8). So the caps ask for the full-field binned mode's own size and
+#: videoscale scales it down: the whole field of view, as TurtleBot3's camera.launch.py
+#: (sensor_mode 1640:1232) does.
 LIBCAMERA_PIPELINE = (
-    "libcamerasrc ! video/x-raw,width={width},height={height},framerate={fps}/1 ! videoconvert ! "
-    "video/x-raw,format=BGR ! appsink drop=true max-buffers=1 sync=false"
+    "libcamerasrc ! {caps} ! videoconvert ! video/x-raw,format=BGR ! appsink drop=true max-buffers=1 sync=false"
 )
+#: ``robot.camera.source: libcamera`` stands for :func:`libcamera_pipeline` with the mission's camera.
+LIBCAMERA_SOURCE = "libcamera"
+
+#: The IMX219's sensor modes on the libcamera stack: (width, height) -> (share of the sensor's
+#: width and height it sees, what it is). libcamera takes the smallest mode covering the request.
+IMX219_MODES: dict[tuple[int, int], tuple[float, float, str]] = {
+    (640, 480): (1280 / 3280, 960 / 2464, "640x480 mode, a 2x centre crop"),
+    (1640, 1232): (1.0, 1.0, "full-field 2x2 binned mode"),
+    (1920, 1080): (1920 / 3280, 1080 / 2464, "1080p mode, a centre crop"),
+    (3280, 2464): (1.0, 1.0, "full-resolution mode"),
+}
+#: The Pi Camera v2's lens over the whole sensor, degrees.
+IMX219_FOV_DEG = (62.2, 48.8)
 
 
 @dataclass(frozen=True)
@@ -126,7 +145,10 @@ class Capture:
     """
 
     def __init__(self, source: int | str | os.PathLike[str], *, width: int = 640, height: int = 480, fps: float = 30.0,
-                 timeout_s: float = 2.0, loop: bool = False, clock: Callable[[], float] = time.monotonic) -> None:
+                 timeout_s: float = 2.0, loop: bool = False, clock: Callable[[], float] = time.monotonic,
+                 sensor_mode: str | None = "1640x1232") -> None:
+        if isinstance(source, str) and source.strip().lower() == LIBCAMERA_SOURCE:
+            source = libcamera_pipeline(width, height, fps, sensor_mode)
         self.source = parse_source(source)
         self.width = width
         self.height = height
@@ -329,9 +351,58 @@ _DEVICE_HINT = ("check the camera cable and `v4l2-ctl --list-devices`; with the 
                 "pipeline instead (see README, On the robot)")
 
 
-def libcamera_pipeline(width: int = 640, height: int = 480, fps: int = 30) -> str:
-    """The GStreamer pipeline for the Raspberry Pi camera on the libcamera stack."""
-    return LIBCAMERA_PIPELINE.format(width=width, height=height, fps=int(fps))
+def libcamera_caps(width: int = 640, height: int = 480, fps: float = 30, sensor_mode: str | None = "1640x1232") -> str:
+    """What is asked of libcamerasrc: the sensor mode's own size, scaled to width x height; or, with
+    no sensor mode, width x height directly (libcamera may then crop)."""
+    if sensor_mode:
+        mw, mh = parse_mode(sensor_mode)
+        if (mw, mh) != (width, height):
+            return (f"video/x-raw,width={mw},height={mh},framerate={int(fps)}/1 ! videoscale ! "
+                    f"video/x-raw,width={width},height={height}")
+    return f"video/x-raw,width={width},height={height},framerate={int(fps)}/1"
+
+
+def libcamera_pipeline(width: int = 640, height: int = 480, fps: float = 30, sensor_mode: str | None = "1640x1232") -> str:
+    """The GStreamer pipeline for the Raspberry Pi camera on the libcamera stack (full field, scaled)."""
+    return LIBCAMERA_PIPELINE.format(caps=libcamera_caps(width, height, fps, sensor_mode))
+
+
+def libcamera_test_command(width: int = 640, height: int = 480, fps: float = 30,
+                           sensor_mode: str | None = "1640x1232") -> str:
+    """The gst-launch-1.0 line that tries the mission's very caps (README, Camera on Raspberry Pi OS)."""
+    return f"gst-launch-1.0 libcamerasrc ! {libcamera_caps(width, height, fps, sensor_mode)} ! videoconvert ! fakesink"
+
+
+def parse_mode(mode: str) -> tuple[int, int]:
+    """'1640x1232' or '1640:1232' -> (1640, 1232)."""
+    parts = mode.lower().replace(":", "x").split("x")
+    if len(parts) < 2 or not parts[0].strip().isdigit() or not parts[1].strip().isdigit():
+        raise ValueError(f"sensor mode {mode!r}: expected WIDTHxHEIGHT, e.g. 1640x1232")
+    return int(parts[0]), int(parts[1])
+
+
+def libcamera_request(pipeline: str) -> tuple[int, int] | None:
+    """The size a GStreamer pipeline asks of libcamerasrc (its first caps), or None (not libcamera, no size)."""
+    stages = [stage.strip() for stage in pipeline.split("!")]
+    if not stages or not stages[0].startswith("libcamerasrc") or len(stages) < 2:
+        return None
+    fields = dict(item.split("=", 1) for item in stages[1].split(",")[1:] if "=" in item)
+    try:
+        return int(fields["width"].strip()), int(fields["height"].strip())
+    except (KeyError, ValueError):
+        return None
+
+
+def imx219_field(size: tuple[int, int]) -> tuple[float, float, str]:
+    """(hfov, vfov, mode) the Pi Camera v2 sees when libcamerasrc is asked for ``size``: the smallest
+    sensor mode at least that large (as libcamera picks it)."""
+    w, h = size
+    fitting = [m for m in IMX219_MODES if m[0] >= w and m[1] >= h] or [(3280, 2464)]
+    mode = min(fitting, key=lambda m: m[0] * m[1])
+    sx, sy, what = IMX219_MODES[mode]
+    hfov = 2 * math.degrees(math.atan(sx * math.tan(math.radians(IMX219_FOV_DEG[0] / 2))))
+    vfov = 2 * math.degrees(math.atan(sy * math.tan(math.radians(IMX219_FOV_DEG[1] / 2))))
+    return hfov, vfov, f"{mode[0]}x{mode[1]} ({what})"
 
 
 def resolve_source(source: int | str, base_dir: str | Path) -> int | str:
@@ -339,7 +410,7 @@ def resolve_source(source: int | str, base_dir: str | Path) -> int | str:
     if isinstance(source, int):
         return source
     text = source.strip()
-    if text.isdigit() or "!" in text or text.startswith("/dev/") or Path(text).is_absolute():
+    if text.isdigit() or "!" in text or text.startswith("/dev/") or Path(text).is_absolute() or text == LIBCAMERA_SOURCE:
         return source
     candidate = Path(base_dir) / text
     return str(candidate) if candidate.exists() else source

@@ -15,7 +15,15 @@ from typing import Callable, Protocol
 from hal.base import GRAVITY
 from hal.config import RobotSpec
 from hal.errors import CameraError, CommunicationError, DeviceError
-from hal.real.capture import Capture, libcamera_pipeline
+from hal.camera_model import vfov_deg
+from hal.real.capture import (
+    IMX219_FOV_DEG,
+    LIBCAMERA_SOURCE,
+    Capture,
+    imx219_field,
+    libcamera_pipeline,
+    libcamera_request,
+)
 from hal.real.dynamixel.link import DynamixelLink
 from hal.real.opencr import OPENCR_ID, WAFFLE_MODELS, OpenCR
 from hal.real.xm430_bus import (
@@ -210,11 +218,13 @@ def _step(report: Report, check: str, probe: Callable[[], tuple[str, str, str]])
 def _check_camera(report: Report, robot: RobotSpec, source: int | str) -> None:
     cam = robot.camera
     try:
-        capture = Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s)
+        capture = Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s,
+                          sensor_mode=cam.sensor_mode)
         t0 = time.monotonic()
         frame = capture.start()
     except CameraError as exc:
         report.add(FAIL, "camera", str(exc).removeprefix("camera: "), _camera_fix(source, cam.width, cam.height))
+        _check_field_of_view(report, robot, source)
         return
     try:
         latency = time.monotonic() - t0
@@ -224,6 +234,36 @@ def _check_camera(report: Report, robot: RobotSpec, source: int | str) -> None:
         report.add(OK, "camera", f"{capture.source.describe()}: first {size} frame after {latency:.2f} s{resized}")
     finally:
         capture.close()
+    _check_field_of_view(report, robot, source)
+
+
+def _check_field_of_view(report: Report, robot: RobotSpec, source: int | str) -> None:
+    """The field of view the frames cover, where the source tells: a libcamerasrc pipeline's request picks
+    the Pi Camera v2's sensor mode (a cropping mode narrows the lens's field; the mission's optics would lie).
+    Read from the pipeline's text, so it is reported even when the camera does not open."""
+    cam = robot.camera
+    vfov = vfov_deg(cam.width, cam.height, cam.hfov_deg)
+    declared = f"robot.camera says {cam.hfov_deg:g} x {vfov:.1f} deg"
+    text = str(source).strip()
+    if text.lower() == LIBCAMERA_SOURCE:
+        text = libcamera_pipeline(cam.width, cam.height, cam.fps, cam.sensor_mode)
+    if "!" not in text:
+        if text.isdigit() or text.startswith("/dev/"):
+            report.add(OK, "field of view", f"{declared} (a V4L2 device does not tell its sensor mode)")
+        return
+    request = libcamera_request(text)
+    if request is None:
+        report.add(OK, "field of view", f"{declared} (not a libcamerasrc pipeline: the sensor mode is not known)")
+        return
+    hfov, vfov_seen, mode = imx219_field(request)
+    seen = f"libcamerasrc asked for {request[0]}x{request[1]}: on a Pi Camera v2 (IMX219) the sensor's {mode}, " \
+           f"{hfov:.1f} x {vfov_seen:.1f} deg"
+    if hfov < 0.9 * IMX219_FOV_DEG[0]:
+        report.add(FAIL, "field of view", f"{seen}, not the lens's {IMX219_FOV_DEG[0]:g} x {IMX219_FOV_DEG[1]:g}",
+                   "ask for the full-field mode and scale down: robot.camera.source: libcamera (sensor_mode "
+                   "1640x1232), or the README's pipeline")
+    else:
+        report.add(OK, "field of view", f"{seen}; {declared}")
 
 
 def _camera_fix(source: int | str, width: int, height: int) -> str:
@@ -231,8 +271,8 @@ def _camera_fix(source: int | str, width: int, height: int) -> str:
     if "!" in text:
         return "test the pipeline with gst-launch-1.0 (ending in fakesink); see README, On the robot"
     if text.isdigit() or text.startswith("/dev/"):
-        return ("connect the camera and check `rpicam-hello --list-cameras`; on Raspberry Pi OS use --camera "
-                f"'{libcamera_pipeline(width, height)}'")
+        return ("connect the camera and check `rpicam-hello --list-cameras`; on Raspberry Pi OS use --camera libcamera "
+                f"(the full-field pipeline '{libcamera_pipeline(width, height)}')")
     return "give an existing video file or image folder"
 
 

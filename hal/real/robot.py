@@ -273,4 +273,5 @@ def open_capture(request: "BuildRequest") -> Capture:
 
     cam = request.robot.camera
     source = request.camera if request.camera is not None else resolve_source(cam.source, request.base_dir)
-    return Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s, loop=cam.loop)
+    return Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s, loop=cam.loop,
+                   sensor_mode=cam.sensor_mode)

@@ -181,17 +181,18 @@ class SimBackend(Backend):
         self.realtime = realtime
         self.max_linear = spec.drive.max_linear
         self.max_angular = spec.drive.max_angular
-        self.camera = PinholeCamera.from_spec(spec.camera)
+        lens = spec.camera.resolved()  # a mission's is robot.camera's (missions/schema.py)
+        self.camera = PinholeCamera.from_spec(lens)
         self.lighting = LightingSchedule(spec.lighting)
         self._renderer = FloorRenderer(world, self.camera, _floor_rgb(world, spec))
         # scene 0 is the world; scene i + 1 the world without missed patch i (sim.faults.missed_patches)
         self._scenes = [self._renderer] + [FloorRenderer(w, self.camera, _floor_rgb(w, spec))
                                            for w in self._faults.hidden_scenes]
-        optics = Optics(spec.camera.vignetting, float(spec.camera.fps), lambda: self._drive.body_velocity)
+        optics = Optics(lens.vignetting, float(lens.fps or 30.0), lambda: self._drive.body_velocity)
         for scene in self._scenes:
             scene.optics = optics  # vignetting, motion blur and flicker for every scene alike
         self._frozen: tuple[int, np.ndarray] | None = None  # (exposure index, image) a frozen camera repeats
-        self._fps = float(spec.camera.fps)
+        self._fps = float(lens.fps or 30.0)
         self._noise: NoiseBank | None = None
         self._noise_seed: int | None = None
         self._running = False
@@ -208,7 +209,7 @@ class SimBackend(Backend):
         drive_seq, noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         self._drive = DifferentialDrive(self.spec.drive, np.random.default_rng(drive_seq), self.world.start_pose)
         if self.spec.noise_sigma > 0 and self._noise_seed != self.seed:
-            cam = self.spec.camera
+            cam = self.camera
             self._noise = NoiseBank(cam.height, cam.width, self.spec.noise_sigma, np.random.default_rng(noise_seq))
             self._noise_seed = self.seed
         self._t = 0.0

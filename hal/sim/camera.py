@@ -1,4 +1,4 @@
-"""A pinhole camera looking at the floor: homographies between floor and image.
+"""The robot's pinhole camera (hal/camera_model.py) in the world: homographies between floor and image.
 
 The floor is a plane, so one 3x3 homography per pose renders the whole image with a single
 ``cv2.warpPerspective`` (derivation: sim-perception-telemetry.md section 2.1).
@@ -13,17 +13,14 @@ A pose is ``(x, y, theta)`` in world metres (x right, y up, theta counter-clockw
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
+from hal.camera_model import CameraModel, focal_px
+from hal.config import CameraDevice
 from hal.sim.config import SimCamera
 
 PoseTuple = tuple[float, float, float]
-
-#: Robot axes (x fwd, y left, z up) -> level camera axes (x right, y down, z fwd).
-_LEVEL_CAMERA = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
 def world_to_robot(pose: PoseTuple) -> np.ndarray:
@@ -47,68 +44,18 @@ def floor_px_to_world(metres_per_px: float, origin_px: tuple[float, float]) -> n
     return np.array([[m, 0.0, -cx * m], [0.0, -m, cy * m], [0.0, 0.0, 1.0]])
 
 
-@dataclass(frozen=True)
-class PinholeCamera:
-    """Intrinsics plus mount; every projection the simulator needs derives from these."""
-
-    width: int
-    height: int
-    f: float  # focal length, pixels
-    x_m: float = 0.13
-    z_m: float = 0.09
-    pitch_deg: float = 90.0
+class PinholeCamera(CameraModel):
+    """The robot's camera model (hal/camera_model.py) placed in the world at a robot pose."""
 
     @classmethod
-    def from_spec(cls, spec: SimCamera) -> "PinholeCamera":
-        """Focal length from the horizontal field of view: f = (width/2) / tan(hfov/2)."""
-        f = (spec.width / 2.0) / math.tan(math.radians(spec.hfov_deg) / 2.0)
-        return cls(spec.width, spec.height, f, spec.x_m, spec.z_m, spec.pitch_deg)
-
-    @property
-    def cx(self) -> float:
-        return (self.width - 1) / 2.0
-
-    @property
-    def cy(self) -> float:
-        return (self.height - 1) / 2.0
-
-    @cached_property
-    def intrinsics(self) -> np.ndarray:
-        return np.array([[self.f, 0.0, self.cx], [0.0, self.f, self.cy], [0.0, 0.0, 1.0]])
-
-    @cached_property
-    def rotation(self) -> np.ndarray:
-        """Robot frame -> camera frame: level camera, then pitched down about camera x."""
-        p = math.radians(self.pitch_deg)
-        c, s = math.cos(p), math.sin(p)
-        pitch = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-        return pitch @ _LEVEL_CAMERA
-
-    @cached_property
-    def centre_in_robot(self) -> np.ndarray:
-        return np.array([self.x_m, 0.0, self.z_m])
-
-    @cached_property
-    def robot_homography(self) -> np.ndarray:
-        """Robot-frame floor metres (X fwd, Y left) -> image pixels: H = K [r1 r2 t]."""
-        r = self.rotation
-        t = -r @ self.centre_in_robot
-        return self.intrinsics @ np.column_stack([r[:, 0], r[:, 1], t])
-
-    @property
-    def horizon_row(self) -> float:
-        """Image row of the horizon, v_h = cy - f tan(pitch); rows at or above it see no floor."""
-        if self.pitch_deg >= 90.0:
-            return -math.inf
-        return self.cy - self.f * math.tan(math.radians(self.pitch_deg))
-
-    @property
-    def sky_rows(self) -> int:
-        """How many top rows see no floor (0 unless the camera is tilted far up)."""
-        vh = self.horizon_row
-        if vh < 0.0:
-            return 0
-        return min(self.height, int(math.floor(vh)) + 1)
+    def from_spec(cls, spec: SimCamera | CameraDevice) -> "PinholeCamera":
+        """From ``robot.camera``, or from a SimCamera (geometry left None: robot.camera's defaults)."""
+        if isinstance(spec, CameraDevice):
+            m = spec.mount
+            return cls(spec.width, spec.height, focal_px(spec.width, spec.hfov_deg), m.x_m, m.z_m, m.pitch_deg)
+        spec = spec.resolved()
+        assert spec.width is not None and spec.hfov_deg is not None and spec.height is not None
+        return cls(spec.width, spec.height, focal_px(spec.width, spec.hfov_deg), spec.x_m, spec.z_m, spec.pitch_deg)
 
     def world_homography(self, pose: PoseTuple) -> np.ndarray:
         """World floor metres -> image pixels for a robot at ``pose``."""
@@ -132,23 +79,13 @@ class PinholeCamera:
 
     def image_to_floor(self, uv: np.ndarray, pose: PoseTuple = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Pixels (..., 2) -> world floor points (..., 2); NaN for pixels above the horizon."""
-        uv = np.asarray(uv, dtype=float)
-        rays_cam = np.stack(
-            [(uv[..., 0] - self.cx) / self.f, (uv[..., 1] - self.cy) / self.f, np.ones(uv.shape[:-1])], axis=-1
-        )
-        rays = rays_cam @ self.rotation  # R^T applied to each ray: camera -> robot frame
-        down = rays[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam = np.where(down < 0.0, -self.z_m / down, np.nan)
-        fwd = self.x_m + lam * rays[..., 0]
-        left = lam * rays[..., 1]
-        robot = np.stack([fwd, left, np.ones_like(fwd)], axis=-1)
-        world = robot @ robot_to_world(pose).T
+        robot = self.image_to_robot(uv)
+        homog = np.concatenate([robot, np.ones(robot.shape[:-1] + (1,))], axis=-1)
+        world = homog @ robot_to_world(pose).T
         return world[..., :2]
 
     def centre_floor_point(self, pose: PoseTuple) -> tuple[float, float]:
         """The world floor point at the image centre (where ground truth reads the office)."""
-        pitch = math.radians(self.pitch_deg)
-        ahead = self.x_m + (0.0 if self.pitch_deg >= 90.0 else self.z_m / math.tan(pitch))
+        ahead = self.centre_ahead_m
         x, y, theta = pose
         return x + ahead * math.cos(theta), y + ahead * math.sin(theta)

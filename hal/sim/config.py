@@ -9,6 +9,8 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
 
+from hal.config import CameraDevice
+
 Channel = Annotated[float, Field(ge=0.0, le=255.0)]
 RGB = Annotated[list[Channel], Field(min_length=3, max_length=3, description="[R, G, B], 0-255")]
 Positive = Annotated[float, Field(gt=0.0)]
@@ -52,14 +54,29 @@ class ImageWorld(Strict):
     start: StartPose = Field(description="Where the robot starts (origin at the image centre, y up).")
 
 
+class GazeboWorld(Strict):
+    kind: Literal["gazebo"] = Field("gazebo", description="The textured ground plane of a Gazebo model (a course floor).")
+    gazebo_model: str = Field(
+        description="Gazebo model folder (model.config, model.sdf, materials/) or its .sdf file, relative to the "
+        "mission file. The first <plane> visual with a texture gives the floor: its <size> in metres and its "
+        "material's texture (an OGRE material script's `texture`, or a PBR albedo_map), stretched over the plane."
+    )
+    start: StartPose = Field(description="Where the robot starts (origin at the plane's centre, y up = the texture's top).")
+
+
 def _world_kind(value: Any) -> str:
     if isinstance(value, dict):
-        return str(value.get("kind") or ("image" if "image" in value else "generated"))
+        implied = "gazebo" if "gazebo_model" in value else "image" if "image" in value else "generated"
+        return str(value.get("kind") or implied)
     return str(getattr(value, "kind", "generated"))
 
 
 WorldSpec = Annotated[
-    Union[Annotated[GeneratedWorld, Tag("generated")], Annotated[ImageWorld, Tag("image")]],
+    Union[
+        Annotated[GeneratedWorld, Tag("generated")],
+        Annotated[ImageWorld, Tag("image")],
+        Annotated[GazeboWorld, Tag("gazebo")],
+    ],
     Discriminator(_world_kind),
 ]
 
@@ -90,17 +107,37 @@ class Lighting(Strict):
     changes: list[LightingStep] = Field([], description="Lighting changes over time.")
 
 
+#: SimCamera fields that describe the camera itself: a mission declares them once, under
+#: ``robot.camera`` (missions/checks.py refuses them here); set in code they override it.
+CAMERA_GEOMETRY = ("x_m", "z_m", "pitch_deg", "width", "height", "hfov_deg", "fps")
+
+
 class SimCamera(Strict):
-    x_m: float = Field(0.13, description="Camera ahead of the wheel axle.")
-    z_m: Positive = Field(0.09, description="Camera height above the floor.")
-    pitch_deg: Annotated[float, Field(gt=10.0, le=90.0)] = Field(90.0, description="Tilt below horizontal (90 = straight down).")
-    width: Annotated[int, Field(ge=16, le=4096)] = Field(640, description="Image width, pixels.")
-    height: Annotated[int, Field(ge=16, le=4096)] = Field(480, description="Image height, pixels.")
-    hfov_deg: Annotated[float, Field(gt=5.0, lt=170.0)] = Field(86.0, description="Horizontal field of view.")
-    fps: Annotated[float, Field(gt=0.0, le=240.0)] = Field(30.0, description="Frame rate.")
+    """What the simulator adds to the robot's camera: lens fall-off (noise and blur: ``sim.noise_sigma``,
+    ``sim.edge_blur_m``, ``sim.lighting``). The optics and mount are ``robot.camera``'s; the geometry
+    fields here are None (taken from it) in a mission, and set only by code that renders without one."""
+
+    x_m: float | None = Field(None, description="Not in a mission file: robot.camera.mount.x_m.")
+    z_m: Positive | None = Field(None, description="Not in a mission file: robot.camera.mount.z_m.")
+    pitch_deg: Annotated[float, Field(gt=10.0, le=90.0)] | None = Field(
+        None, description="Not in a mission file: robot.camera.mount.pitch_deg.")
+    width: Annotated[int, Field(ge=16, le=4096)] | None = Field(None, description="Not in a mission file: robot.camera.width.")
+    height: Annotated[int, Field(ge=16, le=4096)] | None = Field(None, description="Not in a mission file: robot.camera.height.")
+    hfov_deg: Annotated[float, Field(gt=5.0, lt=170.0)] | None = Field(
+        None, description="Not in a mission file: robot.camera.hfov_deg.")
+    fps: Annotated[float, Field(gt=0.0, le=240.0)] | None = Field(None, description="Not in a mission file: robot.camera.fps.")
     vignetting: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
         0.0, description="Share of the brightness lost in the image corners (lens fall-off; 0 = none)."
     )
+
+    def resolved(self, device: CameraDevice | None = None) -> "SimCamera":
+        """Every geometry field set: those left None taken from ``device`` (default: robot.camera's default)."""
+        device = device if device is not None else CameraDevice()
+        mount = device.mount
+        base = {"x_m": mount.x_m, "z_m": mount.z_m, "pitch_deg": mount.pitch_deg, "width": device.width,
+                "height": device.height, "hfov_deg": device.hfov_deg, "fps": float(device.fps)}
+        missing = {k: v for k, v in base.items() if getattr(self, k) is None}
+        return self.model_copy(update=missing) if missing else self
 
 
 class SimDrive(Strict):
@@ -201,6 +238,6 @@ class SimSpec(Strict):
     noise_sigma: NonNegative = Field(3.0, description="Per-pixel Gaussian noise, grey levels.")
     edge_blur_m: NonNegative = Field(0.01, description="Colour mixing width at patch and tape edges.")
     start_offset_m: NonNegative = Field(0.3, description="Generated worlds: start this far before the first office.")
-    camera: SimCamera = Field(SimCamera(), description="Camera mount and optics.")
+    camera: SimCamera = Field(SimCamera(), description="Simulated lens effects (the camera itself: robot.camera).")
     drive: SimDrive = Field(SimDrive(), description="Drive limits and imperfections.")
     faults: SimFaults = Field(SimFaults(), description="Injected faults.")

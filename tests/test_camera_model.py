@@ -1,0 +1,198 @@
+"""One camera of truth (robot.camera: optics and mount, or a preset), line following in floor metres
+through it, and the Raspberry Pi camera pipeline that keeps the lens's whole field of view."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from behaviours.config import LineFollowing
+from behaviours.motion import FollowLine
+from hal.camera_model import CameraModel, focal_px, vfov_deg
+from hal.config import CameraDevice, RobotSpec
+from hal.errors import CameraError
+from hal.real.capture import Capture, imx219_field, libcamera_pipeline, libcamera_request, libcamera_test_command
+from hal.real.diagnose import _check_field_of_view
+from hal.sim.backend import SimBackend
+from hal.sim.worlds import build_world
+from missions.backends import open_backend
+from missions.compiler import compile_mission
+from missions.errors import MissionError
+from missions.loader import load_mission
+from missions.runner import run_mission
+from perception.colour import read_floor
+from perception.config import Band, ColourReading
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "missions" / "lab.yaml"
+
+
+def lab_with(tmp_path: Path, camera: dict, name: str = "lab.yaml") -> Path:
+    data = yaml.safe_load(LAB.read_text())
+    data["robot"]["camera"] = {**data["robot"]["camera"], **camera}
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+# ------------------------------------------------------------ declared once
+
+
+def test_presets_fill_in_what_is_not_given_and_explicit_keys_win() -> None:
+    pi = CameraDevice(preset="picam-v2", mount={"pitch_deg": 60})
+    assert pi.hfov_deg == 62.2 and (pi.mount.x_m, pi.mount.z_m, pi.mount.pitch_deg) == (0.13, 0.09, 60.0)
+    course = CameraDevice(preset="course-sim")
+    assert course.hfov_deg == 86.0 and course.mount.pitch_deg == 90.0
+    assert CameraDevice(preset="picam-v2", hfov_deg=60.0).hfov_deg == 60.0
+    assert vfov_deg(640, 480, 62.2) == pytest.approx(48.8, abs=0.2)  # the 4:3 full field: the sensor's 48.8
+
+
+def test_the_simulator_renders_the_robot_camera(tmp_path: Path) -> None:
+    mission = load_mission(lab_with(tmp_path, {"preset": "picam-v2", "mount": {"pitch_deg": 70}}))
+    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    sim = SimBackend(world, mission.spec.sim)  # the sim section alone: the camera came with it
+    assert sim.camera.f == pytest.approx(focal_px(640, 62.2))
+    assert sim.camera.pitch_deg == 70.0 and sim.camera.x_m == 0.13
+
+
+@pytest.mark.parametrize("key, moved", [("hfov_deg", "robot.camera.hfov_deg"), ("pitch_deg", "robot.camera.mount.pitch_deg")])
+def test_camera_keys_under_sim_camera_are_a_located_error(tmp_path: Path, key: str, moved: str) -> None:
+    data = yaml.safe_load(LAB.read_text())
+    data["sim"]["camera"] = {"vignetting": 0.1, key: 62.2}
+    path = tmp_path / "old.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(MissionError) as err:
+        load_mission(path)
+    text = str(err.value)
+    assert f"sim.camera.{key}" in text and moved in text and re.search(r"old\.yaml:\d+:\d+", text)
+
+
+def test_the_shipped_missions_declare_no_camera_under_sim() -> None:
+    for path in sorted((ROOT / "missions").glob("*.yaml")):
+        camera = (yaml.safe_load(path.read_text()).get("sim") or {}).get("camera") or {}
+        assert set(camera) <= {"vignetting"}, path.name
+
+
+# ------------------------------------------------------------ metres on the floor
+
+
+def follower(camera: CameraModel) -> FollowLine:
+    cfg = LineFollowing.model_validate({"error": "m", "controller": {"kind": "p", "kp": 30.0}, "cruise_speed": 0.18})
+    return FollowLine("follow", cfg, camera, Band(rows=[0.8, 1.0]))
+
+
+@pytest.mark.parametrize("hfov, pitch", [(86.0, 90.0), (62.2, 90.0), (62.2, 60.0), (86.0, 60.0)])
+def test_the_line_error_is_the_same_floor_offset_whatever_the_lens_and_tilt(hfov: float, pitch: float) -> None:
+    camera = CameraModel.from_device(CameraDevice(hfov_deg=hfov, mount={"pitch_deg": pitch}))
+    node = follower(camera)
+    v = (round(0.8 * 480) + 480 - 1) / 2.0  # the line band's middle row
+    ahead, _ = camera.floor_point(camera.cx, v)
+    for left in (-0.03, 0.0, 0.012):
+        u, _ = camera.robot_to_image(np.array([ahead, left]))
+        error, full_scale = node._error(float(u), 640, 480)
+        assert error == pytest.approx(left, abs=2e-4)
+        assert full_scale == 0.084
+
+
+def test_the_old_pixel_gains_are_the_metre_gains_on_the_course_camera() -> None:
+    """lab.yaml's 30.5 rad/s per metre is its old 0.008 rad/s per pixel: 1 px = z/f on the floor there."""
+    f = focal_px(640, 86.0)
+    assert 0.008 * f / 0.09 == pytest.approx(30.5, abs=0.01)
+    camera = CameraModel.from_device(CameraDevice(preset="course-sim"))
+    error, _ = follower(camera)._error(320.0 - 10.0, 640, 480)
+    assert error == pytest.approx((10.0 + camera.cx - 320.0) * 0.09 / f, rel=1e-9)
+
+
+def test_the_floor_reading_ignores_the_blurred_edges_of_a_tape_that_fills_the_band() -> None:
+    """A 62.2 degree lens straight down sees the tape over ~half the band: its blurred edges must
+    not darken the floor that the colour classifier balances on."""
+    rng = np.random.default_rng(1)
+    x = np.arange(640)
+    floor, tape = np.array([178.0, 172.0, 160.0]), np.array([70.0, 68.0, 66.0])
+    edge = np.clip((np.abs(x - 320) - 150) / 80.0, 0.0, 1.0)[:, None]  # 300 px of tape, 80 px edges
+    row = tape + (floor - tape) * edge
+    image = np.clip(row[None] + rng.normal(0, 3, (480, 640, 3)), 0, 255).astype(np.uint8)
+    reading = ColourReading(band=Band(rows=[0.35, 0.65]))
+    tight = read_floor(image, reading, tight=True)
+    assert np.abs(tight - floor).max() < 2.5
+    assert np.abs(read_floor(image, reading) - floor).max() > 4.0  # the old reading, for contrast
+
+
+def run_lab(path: Path, seed: int = 1):
+    mission = load_mission(path)
+    hal = open_backend(mission, name="sim", seed=seed)
+    result = run_mission(compile_mission(mission), hal)
+    return result.summary(), result.state
+
+
+@pytest.mark.parametrize("camera", [
+    {"preset": "picam-v2"},  # 62.2 degrees straight down: the report of issue 11 (searches, then a failure)
+    {"preset": "course-sim", "mount": {"pitch_deg": 60}},
+], ids=["picam-v2-straight-down", "course-sim-60deg"])
+def test_lab_delivers_with_either_lens_and_tilt_without_losing_the_line(tmp_path: Path, camera: dict) -> None:
+    summary, state = run_lab(lab_with(tmp_path, camera))
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
+    assert summary["false_deliveries"] == []
+    assert not [kind for _, kind, _ in state.events if kind in ("line_lost", "search_started")]
+
+
+# ------------------------------------------------------------ the real camera pipeline
+
+
+def test_the_pipeline_asks_for_the_full_field_mode_and_scales_down() -> None:
+    pipeline = libcamera_pipeline(640, 480, 30)
+    assert libcamera_request(pipeline) == (1640, 1232)
+    assert "videoscale ! video/x-raw,width=640,height=480" in pipeline and "crop" not in pipeline
+    hfov, vfov, mode = imx219_field((1640, 1232))
+    assert (hfov, vfov) == pytest.approx((62.2, 48.8)) and "full-field" in mode
+    hfov, vfov, mode = imx219_field((640, 480))  # what asking for 640x480 gets: the centre crop
+    assert hfov == pytest.approx(26.5, abs=0.5) and vfov == pytest.approx(20.0, abs=0.5)
+
+
+def test_source_libcamera_is_the_full_field_pipeline_of_the_mission_camera() -> None:
+    capture = Capture("libcamera", width=320, height=240, fps=15)
+    assert capture.source.kind == "gstreamer"
+    assert capture.source.value == libcamera_pipeline(320, 240, 15)
+    assert libcamera_request(str(capture.source.value)) == (1640, 1232)
+
+
+def test_readme_tests_the_camera_with_the_missions_own_caps() -> None:
+    readme = (ROOT / "README.md").read_text()
+    assert libcamera_test_command(640, 480, 30) in readme
+    caps = libcamera_test_command(640, 480, 30).split("libcamerasrc ! ", 1)[1].split(" ! videoconvert")[0]
+    assert caps in libcamera_pipeline(640, 480, 30)
+
+
+class Report:
+    def __init__(self) -> None:
+        self.results: list[tuple[str, str, str, str]] = []
+
+    def add(self, status: str, check: str, detail: str, fix: str = "") -> bool:
+        self.results.append((status, check, detail, fix))
+        return status != "FAIL"
+
+
+def test_doctor_reports_the_field_of_view_and_fails_a_cropping_pipeline() -> None:
+    robot = RobotSpec(camera=CameraDevice(preset="picam-v2"))
+    report = Report()
+    _check_field_of_view(report, robot, "libcamera")
+    (status, check, detail, _), = report.results
+    assert status == "ok" and check == "field of view" and "62.2 x 48.8" in detail and "1640x1232" in detail
+    report = Report()
+    _check_field_of_view(report, robot, "libcamerasrc ! video/x-raw,width=640,height=480 ! videoconvert ! appsink")
+    (status, _, detail, fix), = report.results
+    assert status == "FAIL" and "2x centre crop" in detail and "26.5 x 20.0" in detail and "1640x1232" in fix
+
+
+def test_a_bad_sensor_mode_is_refused() -> None:
+    with pytest.raises(ValueError):
+        CameraDevice(sensor_mode="full")
+    assert CameraDevice(sensor_mode="1640:1232").sensor_mode == "1640:1232"
+    with pytest.raises(CameraError):
+        Capture("no-such-camera-source")
