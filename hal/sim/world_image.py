@@ -7,6 +7,7 @@ colours so the simulated camera sees exactly what the colour model was tuned for
 
 from __future__ import annotations
 
+import itertools
 import math
 import pathlib
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ import cv2
 import numpy as np
 
 from hal.errors import ConfigError
-from hal.sim.config import ImageWorld, SimSpec
+from hal.sim.config import ImageWorld, SimSpec, StartPose
 from hal.sim.world import Patch, World
 from hal.sim.world_generated import blur_edges
 
@@ -28,6 +29,9 @@ CLOSE_M = 0.03
 HEADING_POINTS = 6
 ENTRY_CHORD_M = 0.10  # chord length for the heading and curvature carried under a patch
 ENTRY_SKIP = 3  # centres just before a patch edge that are not trusted
+RUN_LEVEL = 0.25  # coverage above which a sample across the tape belongs to a run
+MAX_MPP = 0.005  # coarser floor images are resampled to this: smooth tape edges for the camera
+MAX_PIXEL_ASPECT = 4.0  # a texture stretched more than this one way is a mistake in size_m
 
 
 @dataclass
@@ -36,32 +40,50 @@ class Segmentation:
     blobs: np.ndarray  # (H, W) int32 component label, 0 = none
     blob_ids: list[int]  # labels of blobs big enough to be patches
     centroids: np.ndarray  # (n_labels, 2) pixel (u, v)
+    coverage: np.ndarray  # (H, W) float32: share of each pixel the tape covers (anti-aliased edges)
 
 
-def read_rgb(path: pathlib.Path, where: str) -> np.ndarray:
+def read_rgb(path: pathlib.Path, where: str, field: str = "sim.world.image") -> np.ndarray:
     """The floor image as RGB; a missing or unreadable file is the user's mistake."""
     from hal.image_limits import MAX_IMAGE_PIXELS, read_image  # refused from the header above the budget
 
     image = read_image(path, MAX_IMAGE_PIXELS, where=where, field=field) if path.is_file() else None
     if image is None:
         found = "a file that is not a readable image" if path.exists() else "no such file"
-        raise ConfigError(f"expected a floor image at {path}, found {found}", where=where, field="sim.world.image")
+        raise ConfigError(f"expected a floor image at {path}, found {found}", where=where, field=field)
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
-def scale(shape: tuple[int, ...], size_m: list[float], where: str) -> float:
-    """Metres per pixel; size_m must describe square pixels, else the world is distorted."""
+def scale(shape: tuple[int, ...], size_m: list[float], where: str, field: str = "sim.world.size_m") -> tuple[float, float]:
+    """Metres per pixel across and down the image.
+
+    Pixels need not be square: a Gazebo ground texture is stretched over its plane whatever its
+    pixel count (the course's 583 x 653 px over 5 x 5 m). Only an absurd stretch is refused.
+    """
     h, w = shape[:2]
     mx, my = size_m[0] / w, size_m[1] / h
-    if abs(mx / my - 1.0) > 0.02:
+    if max(mx / my, my / mx) > MAX_PIXEL_ASPECT:
         raise ConfigError(
-            f"expected [width, height] in the image's aspect ratio {w}x{h} px ({w / h:.3f}), found "
-            f"{size_m[0]:g} x {size_m[1]:g} m ({size_m[0] / size_m[1]:.3f}): pixels would be "
-            f"{mx * 1000:.2f} x {my * 1000:.2f} mm",
+            f"expected [width, height] of the whole {w}x{h} px image in metres, found {size_m[0]:g} x "
+            f"{size_m[1]:g} m: pixels would be {mx * 1000:.2f} x {my * 1000:.2f} mm (more than "
+            f"{MAX_PIXEL_ASPECT:g}:1; width and height swapped?)",
             where=where,
-            field="sim.world.size_m",
+            field=field,
         )
-    return (mx + my) / 2.0
+    return mx, my
+
+
+def square_pixels(rgb: np.ndarray, mx: float, my: float) -> tuple[np.ndarray, float]:
+    """The image resampled to square pixels no coarser than MAX_MPP, and its metres per pixel.
+
+    An image that already has square pixels of MAX_MPP or finer is returned as it is.
+    """
+    mpp = min(mx, my, MAX_MPP)
+    if abs(mx / mpp - 1.0) < 1e-6 and abs(my / mpp - 1.0) < 1e-6:
+        return rgb, mpp
+    h, w = rgb.shape[:2]
+    size = (max(1, int(round(w * mx / mpp))), max(1, int(round(h * my / mpp))))
+    return cv2.resize(rgb, size, interpolation=cv2.INTER_LINEAR), mpp
 
 
 def segment(rgb: np.ndarray, mpp: float) -> Segmentation:
@@ -81,15 +103,24 @@ def segment(rgb: np.ndarray, mpp: float) -> Segmentation:
     n, lab, stats, _ = cv2.connectedComponentsWithStats(dark.astype(np.uint8), connectivity=8)
     big = np.zeros(n, bool)
     big[1:] = stats[1:, cv2.CC_STAT_AREA] * mpp**2 >= MIN_TAPE_M2
+    tape = big[lab]
+    coverage = tape.astype(np.float32)
+    if tape.any() and grey.size:  # edge pixels partly covered: from their brightness between floor and tape
+        floor_v, tape_v = float(np.median(grey)), float(np.median(value[tape]))
+        if floor_v - tape_v > 1.0:
+            near = cv2.dilate(tape.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & neutral
+            share = np.clip((floor_v - value) / (floor_v - tape_v), 0.0, 1.0)
+            coverage = np.where(near, share, 0.0).astype(np.float32)
     n, blobs, stats, centroids = cv2.connectedComponentsWithStats(coloured, connectivity=8)
     ids = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] * mpp**2 >= MIN_PATCH_M2]
-    return Segmentation(big[lab], blobs, ids, centroids)
+    return Segmentation(tape, blobs, ids, centroids, coverage)
 
 
 class TapeTracer:
     """Marches along the tape in ~1 cm steps, re-centring across it at every step."""
 
     def __init__(self, tape: np.ndarray, mpp: float) -> None:
+        """`tape`: a mask, or better the tape's coverage of each pixel (0..1)."""
         self.soft = cv2.GaussianBlur(tape.astype(np.float32), (0, 0), 0.7)
         self.mpp = mpp
         h, w = tape.shape
@@ -113,21 +144,24 @@ class TapeTracer:
     ) -> tuple[float, float] | None:
         """(offset along `normal`, width) of the tape run nearest to q, or None if no tape.
 
+        A run's width is the integral of the tape's coverage across it and its centre the
+        coverage-weighted mean: sub-pixel, so a tape only 2 px wide still gives a steady centre.
         Runs much narrower or wider than the tape (slivers at patch edges, dirt) do not count.
         """
         d = self.mpp / 2
         off = np.arange(-half, half + d / 2, d)
         val = self.sample(q[None, :] + off[:, None] * normal[None, :])
-        on = np.concatenate([[False], val > 0.5, [False]])
+        on = np.concatenate([[False], val > RUN_LEVEL, [False]])
         edges = np.flatnonzero(np.diff(on.astype(np.int8)))
         if not len(edges):
             return None
         runs = []
         for a, b in zip(edges[::2], edges[1::2] - 1):
-            lo = off[a] - d * _frac(val, a - 1, a)
-            hi = off[b] + d * _frac(val, b + 1, b)
-            if any_width or 0.5 * self.width <= hi - lo <= 2.0 * self.width:
-                runs.append(((lo + hi) / 2, hi - lo))
+            lo, hi = max(a - 1, 0), min(b + 2, len(val))  # with the faint samples either side
+            weight = val[lo:hi]
+            width = float(weight.sum()) * d
+            if any_width or 0.5 * self.width <= width <= 2.0 * self.width:
+                runs.append((float(off[lo:hi] @ weight) / float(weight.sum()), width))
         return min(runs, key=lambda r: abs(r[0])) if runs else None
 
     def trace(self, start: np.ndarray, heading: float, max_len: float, where: str) -> np.ndarray:
@@ -231,14 +265,6 @@ def _bridge(path: np.ndarray, i0: int, i1: int) -> None:
     path[np.arange(i0 + 1, i1) % m] = h00 * a + h10 * ta + h01 * b + h11 * tb
 
 
-def _frac(val: np.ndarray, outside: int, inside: int) -> float:
-    """How far past the last sample inside a run the 0.5 crossing lies (0..1 of a step)."""
-    if outside < 0 or outside >= len(val):
-        return 0.5
-    a, b = float(val[inside]), float(val[outside])
-    return float(np.clip((a - 0.5) / max(a - b, 1e-6), 0.0, 1.0))
-
-
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
@@ -263,10 +289,63 @@ def blob_hue(rgb: np.ndarray, mask: np.ndarray) -> float:
     return float(np.degrees(math.atan2(np.sin(h).mean(), np.cos(h).mean())) % 360.0)
 
 
-def nearest_colour(hue: float, palette: dict[str, list[float]], names: list[str]) -> str:
-    hues = hue_deg(np.array([palette[n] for n in names]))
-    dist = np.abs((hues - hue + 180.0) % 360.0 - 180.0)
-    return names[int(np.argmin(dist))]
+USUAL_HUE_DEG = {"red": 0, "brown": 25, "orange": 30, "yellow": 55, "green": 120, "cyan": 180, "blue": 220,
+                 "purple": 275, "violet": 275, "magenta": 300, "pink": 330}  # only breaks ties
+
+
+def _hue_gap(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
+    return np.abs((np.asarray(a) - b + 180.0) % 360.0 - 180.0)
+
+
+def _circular_mean(hues: list[float]) -> float:
+    h = np.radians(hues)
+    return float(np.degrees(math.atan2(np.sin(h).mean(), np.cos(h).mean())) % 360.0)
+
+
+def drawing_colours(hues: list[float], expected: list[str]) -> tuple[list[str], dict[str, float]]:
+    """The map colour each blob is drawn in, judged by the drawing's own hues, and each colour's hue there.
+
+    The blobs are grouped by hue into as many groups as the map has colours (cut at the widest
+    gaps round the hue circle); the groups take the map's colours one-to-one so that as many blobs
+    as possible get the colour the map expects of them (ties: the group nearer the colour name's
+    usual hue). The sim palette plays no part: it only decides what the camera sees.
+    """
+    names = list(dict.fromkeys(expected))
+    m, n = len(names), len(hues)
+    if m <= 1 or n == 0:
+        return list(expected), {c: _circular_mean(list(hues)) for c in names}
+    order = np.argsort(hues, kind="stable")
+    sorted_h = np.asarray(hues, float)[order]
+    gaps = (np.roll(sorted_h, -1) - sorted_h) % 360.0  # gap after each sorted hue, the last one wraps
+    cuts = set(np.argsort(-gaps, kind="stable")[: min(m, n)].tolist())
+    first = (max(cuts) + 1) % n  # a group starts after each cut
+    group = np.empty(n, int)
+    g = 0
+    for step in range(n):
+        i = (first + step) % n
+        group[order[i]] = g
+        if i in cuts:
+            g += 1
+    k = int(group.max()) + 1
+    agree = np.zeros((k, m))
+    for j, name in enumerate(expected):
+        agree[group[j], names.index(name)] += 1
+    mean = [_circular_mean([h for h, gr in zip(hues, group) if gr == q]) for q in range(k)]
+    usual = np.array([[_hue_gap(mean[q], USUAL_HUE_DEG[c]) / (181.0 * m) if c in USUAL_HUE_DEG else 0.0 for c in names]
+                      for q in range(k)])
+    score = agree - usual  # agreement first; usual-hue distances (< 1 in all) only break ties
+    if k <= 7:
+        best = max(itertools.permutations(range(m), k), key=lambda p: sum(score[q, p[q]] for q in range(k)))
+    else:  # greedy on big maps
+        best, free = [0] * k, set(range(m))
+        for q in np.argsort(-score.max(axis=1)):
+            best[q] = max(free, key=lambda c: score[q, c])
+            free.discard(best[q])
+    named = {q: names[best[q]] for q in range(k)}
+    group_hue = {c: mean[q] for q, c in named.items()}
+    for c in names:  # a map colour no group took (fewer distinct hues than colours)
+        group_hue.setdefault(c, float("nan"))
+    return [named[group[j]] for j in range(n)], group_hue
 
 
 def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: pathlib.Path, where: str = "") -> World:
@@ -275,11 +354,29 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
     assert isinstance(spec, ImageWorld)
     path_img = (base_dir / spec.image).resolve()
     rgb = read_rgb(path_img, where)
-    mpp = scale(rgb.shape, spec.size_m, where)
+    return floor_world(offices, start_before, sim, rgb, scale(rgb.shape, spec.size_m, where), spec.start, path_img, where)
+
+
+def floor_world(
+    offices: list[str],
+    start_before: int,
+    sim: SimSpec,
+    rgb: np.ndarray,
+    pixel_m: tuple[float, float],
+    start_pose: StartPose,
+    source: pathlib.Path,
+    where: str = "",
+    field: str = "sim.world.image",
+) -> World:
+    """The world drawn in `rgb` (pixels `pixel_m` metres wide and high; origin at its centre).
+
+    `field` names the setting that chose the drawing, for errors about its contents.
+    """
+    rgb, mpp = square_pixels(rgb, *pixel_m)
     h, w = rgb.shape[:2]
     seg = segment(rgb, mpp)
 
-    start = np.array([spec.start.x_m, spec.start.y_m])
+    start = np.array([start_pose.x_m, start_pose.y_m])
     half_w, half_h = w * mpp / 2, h * mpp / 2
     if abs(start[0]) > half_w or abs(start[1]) > half_h:
         raise ConfigError(
@@ -288,8 +385,8 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
             where=where,
             field="sim.world.start",
         )
-    heading = math.radians(spec.start.heading_deg)
-    path = TapeTracer(seg.tape, mpp).trace(start, heading, 3 * 2 * (w + h) * mpp, where)
+    heading = math.radians(start_pose.heading_deg)
+    path = TapeTracer(seg.coverage, mpp).trace(start, heading, 3 * 2 * (w + h) * mpp, where)
     world_s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
 
     cx, cy = (w - 1) / 2.0, (h - 1) / 2.0
@@ -308,9 +405,9 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
     n = len(offices)
     if len(along) != n:
         raise ConfigError(
-            f"found {len(along)} patches along the line, the map has {n} offices ({path_img})",
+            f"found {len(along)} patches along the line, the map has {n} offices ({source})",
             where=where,
-            field="sim.world.image",
+            field=field,
         )
 
     names = list(dict.fromkeys(offices))
@@ -319,17 +416,21 @@ def image_world(offices: list[str], start_before: int, sim: SimSpec, base_dir: p
     floor[seg.tape] = sim.palette["line"]
     label = np.full((h, w), -1, np.int16)
     patches: list[Patch] = []
-    for k, (s, b, xy) in enumerate(along):
+    masks = [seg.blobs == b for _, b, _ in along]
+    hues = [blob_hue(rgb, mask) for mask in masks]
+    expected = [offices[(start_before + k) % n] for k in range(n)]
+    drawn, group_hue = drawing_colours(hues, expected)
+    for k, ((s, b, xy), mask, hue, seen) in enumerate(zip(along, masks, hues, drawn)):
         office = (start_before + k) % n
-        mask = seg.blobs == b
-        hue = blob_hue(rgb, mask)
-        seen = nearest_colour(hue, sim.palette, names)
         if seen != offices[office]:
+            alike = ", ".join(str(j + 1) for j, d in enumerate(drawn) if d == seen and j != k) or "none"
+            drawing = ", ".join(f"'{c}' {group_hue[c]:.0f}" for c in names)
             raise ConfigError(
                 f"patch {k + 1} along the line from the start (office {office}) at ({xy[0]:.2f}, {xy[1]:.2f}) m "
-                f"looks '{seen}' (hue {hue:.0f} deg), expected the map's '{offices[office]}'",
+                f"looks '{seen}' (hue {hue:.0f} deg, drawn like patches {alike}; the drawing's hues: {drawing} deg), "
+                f"expected the map's '{offices[office]}' ({source})",
                 where=where,
-                field="sim.world.image",
+                field=field,
             )
         floor[mask] = sim.palette[offices[office]]
         label[mask] = office

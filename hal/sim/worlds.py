@@ -9,7 +9,8 @@ from __future__ import annotations
 import pathlib
 
 from hal.errors import ConfigError
-from hal.sim.config import GeneratedWorld, SimSpec
+from hal.sim.config import GazeboWorld, GeneratedWorld, SimSpec
+from hal.sim.gazebo_model import gazebo_world
 from hal.sim.world import World
 from hal.sim.world_generated import generated_world
 from hal.sim.world_image import image_world
@@ -43,4 +44,6 @@ def build_world(
     check_palette(offices, sim.palette, mission_file)
     if isinstance(sim.world, GeneratedWorld):
         return generated_world(offices, start_before, sim, where=mission_file)
+    if isinstance(sim.world, GazeboWorld):
+        return gazebo_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
     return image_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
