@@ -27,7 +27,7 @@ MAX_MISSION_BYTES = 256 * 1024
 MAX_CALIBRATION_BYTES = 512 * 1024
 #: Most YAML nodes a file may hold, counting each alias (``*name``) and merge (``<<: *name``)
 #: as the nodes it repeats: the loader, the position index and validation never walk more.
-MAX_YAML_NODES = 50_000
+MAX_YAML_NODES = 20_000
 #: Deepest nesting of YAML collections (a mission needs 6; aliases count as what they repeat).
 MAX_YAML_DEPTH = 32
 
@@ -38,7 +38,7 @@ MAX_OFFICES = 1000
 #: Colour classes (``colours.classes``; the palette may hold these plus floor and line).
 MAX_COLOURS = 32
 #: Entries of ``sim.lighting.changes``.
-MAX_LIGHTING_CHANGES = 1000
+MAX_LIGHTING_CHANGES = 500
 #: Entries of each list under ``sim.faults`` (camera_dropouts, kidnaps, ...), and passes per missed patch.
 MAX_FAULTS = 100
 #: Entries of ``sim.faults.missed_patches``: each one is a whole extra copy of the simulated floor.

@@ -46,7 +46,10 @@ def scratch(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     broken.write_text(yaml.safe_dump({**doc, "targets": [7]}, sort_keys=False))
     binary = base / "binary.yaml"
     binary.write_bytes(bytes(range(256)))
-    return {"tiny": tiny, "broken": broken, "binary": binary, "dir": base, "missing": base / "nope.yaml"}
+    bomb = base / "bomb.yaml"  # the billion laughs: refused at the alias that passes the node budget
+    bomb.write_text("a0: &a0 [" + ", ".join(["lol"] * 10) + "]\n"
+                    + "".join(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]\n" for i in range(1, 9)))
+    return {"tiny": tiny, "broken": broken, "binary": binary, "dir": base, "missing": base / "nope.yaml", "bomb": bomb}
 
 
 def call(main: Callable[[Sequence[str]], int], argv: list[str], cwd: Path) -> tuple[int, str]:
@@ -80,7 +83,7 @@ RUN_FLAGS = ["--sim", "--json", "--quiet", "--no-log", "-h"]
 
 @st.composite
 def run_argv(draw: st.DrawFn) -> tuple[str, list[str]]:
-    mission = draw(st.sampled_from(["tiny", "tiny", "tiny", "broken", "binary", "dir", "missing", None]))
+    mission = draw(st.sampled_from(["tiny", "tiny", "tiny", "broken", "binary", "dir", "missing", "bomb", None]))
     parts: list[list[str]] = []
     for _ in range(draw(st.integers(0, 5))):
         kind = draw(st.sampled_from(["option", "flag", "junk"]))
@@ -107,7 +110,7 @@ def test_run_mission_arguments_exit_cleanly(scratch: dict[str, Path], case: tupl
 @st.composite
 def tools_argv(draw: st.DrawFn) -> list[str]:
     command = draw(st.sampled_from(["check", "show", "schema", "report", "bogus", "--help", ""]))
-    files = draw(st.lists(st.sampled_from(["tiny", "broken", "binary", "dir", "missing"]), max_size=3))
+    files = draw(st.lists(st.sampled_from(["tiny", "broken", "binary", "dir", "missing", "bomb"]), max_size=3))
     extra = draw(st.lists(st.one_of(st.sampled_from(["--out", "--dot", "--svg", "--xml", "-h"]), values), max_size=2))
     return [command, *(f"<{f}>" for f in files), *extra]
 

@@ -19,6 +19,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from memory_limit import memory_limit
 from time_limit import time_limit
 
 from missions.compiler import compile_mission
@@ -186,3 +187,76 @@ def test_values_that_would_break_a_run_are_rejected_with_their_location(field: t
     assert isinstance(answer, MissionError)
     assert_clean(answer)
     assert field[0] in answer.field
+
+
+# ------------------------------------------- anchors, aliases and merge keys (issue 15)
+
+
+def _slots(node: yaml.Node) -> list[tuple[yaml.Node, int]]:
+    """(collection, index) of every value in a composed YAML document."""
+    out: list[tuple[yaml.Node, int]] = []
+    stack, seen = [node], set()
+    while stack:
+        n = stack.pop()
+        if id(n) in seen:
+            continue
+        seen.add(id(n))
+        if isinstance(n, yaml.MappingNode):
+            out += [(n, i) for i in range(len(n.value))]
+            stack += [v for _, v in n.value]
+        elif isinstance(n, yaml.SequenceNode):
+            out += [(n, i) for i in range(len(n.value))]
+            stack += list(n.value)
+    return out
+
+
+def _get(slot: tuple[yaml.Node, int]) -> yaml.Node:
+    parent, i = slot
+    return parent.value[i][1] if isinstance(parent, yaml.MappingNode) else parent.value[i]
+
+
+def _put(slot: tuple[yaml.Node, int], value: yaml.Node) -> None:
+    parent, i = slot
+    if isinstance(parent, yaml.MappingNode):
+        parent.value[i] = (parent.value[i][0], value)
+    else:
+        parent.value[i] = value
+
+
+@st.composite
+def aliased(draw: st.DrawFn) -> tuple[str, str]:
+    """A shipped mission written out with shared nodes (anchors and aliases, sometimes one inside
+    itself), merge keys (``<<: *x`` and ``<<: [*x, *y]``), or a nested alias bomb of random
+    width and depth in some value."""
+    name = draw(st.sampled_from(sorted(SHIPPED)))
+    root = yaml.compose(SHIPPED[name])
+    for _ in range(draw(st.integers(1, 3))):
+        slots = _slots(root)
+        op = draw(st.sampled_from(["share", "share", "merge", "bomb"]))
+        if op == "share":
+            _put(draw(st.sampled_from(slots)), _get(draw(st.sampled_from(slots))))
+        elif op == "merge":
+            mappings = [n for n in {id(_get(s)): _get(s) for s in slots}.values() if isinstance(n, yaml.MappingNode)]
+            target = draw(st.sampled_from([root, *mappings]))
+            sources = draw(st.lists(st.sampled_from(mappings), min_size=1, max_size=3))
+            value: yaml.Node = sources[0] if len(sources) == 1 else \
+                yaml.SequenceNode("tag:yaml.org,2002:seq", list(sources))
+            target.value.insert(draw(st.integers(0, len(target.value))),
+                                (yaml.ScalarNode("tag:yaml.org,2002:merge", "<<"), value))
+        else:
+            width, depth = draw(st.integers(2, 12)), draw(st.integers(2, 10))
+            level: yaml.Node = yaml.SequenceNode("tag:yaml.org,2002:seq",
+                                                 [yaml.ScalarNode("tag:yaml.org,2002:str", "lol")] * width)
+            for _ in range(depth - 1):
+                level = yaml.SequenceNode("tag:yaml.org,2002:seq", [level] * width)
+            _put(draw(st.sampled_from(slots)), level)
+    return name, yaml.serialize(root)
+
+
+@FUZZ
+@given(aliased())
+def test_missions_with_anchors_aliases_and_merge_keys_load_or_fail_cleanly(case: tuple[str, str]) -> None:
+    """Never a traceback, never past 5 s, never past 600 MB more memory: a bomb is refused, located."""
+    name, text = case
+    with memory_limit(600):
+        assert_clean(load_or_reject(text, name))

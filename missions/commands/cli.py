@@ -11,10 +11,11 @@ import contextlib
 import json
 import signal
 import sys
-from typing import Any, Sequence
+from typing import Any, NoReturn, Sequence
 
 from behaviours.state import MissionState
 from hal.base import Backend
+from hal.errors import one_line
 from missions.backends import open_backend
 from missions.commands.status_line import StatusLine
 from missions.errors import (
@@ -102,8 +103,15 @@ class Progress:
 # ------------------------------------------------------------------ run-mission
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with an argument's control characters escaped so its error stays one line."""
+
+    def error(self, message: str) -> NoReturn:
+        super().error(one_line(message))
+
+
 def _parser_run() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="run-mission", description="Run a delivery mission from a YAML file.")
+    p = _Parser(prog="run-mission", description="Run a delivery mission from a YAML file.")
     p.add_argument("mission", nargs="?", help="mission YAML file, e.g. missions/lab.yaml")
     p.add_argument("--sim", action="store_true", help="run on the simulator whatever robot.backend says")
     p.add_argument("--seed", type=_seed, default=1, help="simulator random seed (default 1)")
@@ -266,7 +274,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _parser_tools() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mission", description="Mission file tools.")
+    p = _Parser(prog="mission", description="Mission file tools.")
     sub = p.add_subparsers(dest="command", required=True)
     check = sub.add_parser("check", help="validate mission files (exit 0 if all are valid, 2 otherwise)")
     check.add_argument("files", nargs="+")
