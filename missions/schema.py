@@ -69,6 +69,10 @@ class RunLogSpec(Strict):
         "jpeg", description="'png': lossless frames (larger); with frame_width at the camera's width and frames_hz at "
         "the tick rate, `--replay-from frames` then reproduces the run exactly (JPEG: readings may move a tick)."
     )
+    frame_format: Literal["jpeg", "png"] = Field(
+        "jpeg", description="'png': lossless frames (larger); with frame_width at the camera's width and frames_hz at "
+        "the tick rate, `--replay-from frames` then reproduces the run exactly (JPEG: readings may move a tick)."
+    )
     flush_s: Annotated[float, Field(gt=0.0, le=60.0)] = Field(
         0.5, description="Write the log to disk at least this often (wall-clock seconds): a crash loses at most this much."
     )

@@ -14,6 +14,7 @@ and colour band; needs ``log.frames_hz`` at least the tick rate to see every fra
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,13 +23,15 @@ import numpy as np
 import py_trees
 
 from behaviours.localize import BayesUpdate
-from hal.base import GroundTruth, Odometry, Pose
+from behaviours.perceive import Perceive
+from hal.base import Frame, GroundTruth, Odometry, Pose
 from localization.bayes import readings_to_localize
 from missions.compiler import compile_mission, new_state
 from missions.errors import RunLogError, UsageError
 from missions.loader import LoadedMission, load_mission, load_mission_text
 from missions.telemetry import channels as ch
 from missions.telemetry.reader import LoggedRun, decode_frame, read_log
+from perception.calibrated import CalibratedClassifier
 from perception.classifiers import make_classifier
 from perception.colour import NOTHING, read_colour
 from perception.line import detect_line
@@ -49,6 +52,7 @@ class PatchReading:
     probability: float
     true_office: int | None
     delivers: bool = False
+    belief: tuple[float, ...] = ()  # p(office) after the update, map order
 
 
 @dataclass
@@ -182,7 +186,7 @@ def replay_log(log: LoggedRun, mission: LoadedMission, models_from: str, *, sour
     result = ReplayResult(log.path, start["mission"], models_from, source, coverage, tuple(start["labels"]),
                           tuple(start["colours"]), tuple(start["targets"]))
     result.logged = _logged_updates(log)
-    result.replayed = _Replayer(mission, frames if source == "frames" else None).run(ticks, poses)
+    result.replayed = _Replayer(mission, frames if source == "frames" else None, log).run(ticks, poses)
     return result
 
 
@@ -190,7 +194,8 @@ def _logged_updates(log: LoggedRun) -> list[PatchReading]:
     out = []
     for i, e in enumerate(log.events("bayes_update"), start=1):
         d = e["data"]
-        out.append(PatchReading(i, e["t"], d["reading"], d["office"], d["probability"], d.get("true_office")))
+        out.append(PatchReading(i, e["t"], d["reading"], d["office"], d["probability"], d.get("true_office"),
+                                belief=tuple(d.get("belief") or ())))
     for e in log.events("delivery_started"):
         match = [u for u in out if abs(u.t - e["t"]) < 1e-6 and u.office == e["data"]["office"]]
         if match:
@@ -209,6 +214,7 @@ class _LogClock:
         self.t = 0.0
         self.truth: GroundTruth | None = None
         self.odom: Odometry | None = None
+        self.frame: Frame | None = None  # the newest logged camera frame (replay from frames)
 
     def now(self) -> float:
         return self.t
@@ -218,6 +224,9 @@ class _LogClock:
 
     def odometry(self) -> Odometry | None:
         return self.odom
+
+    def latest_frame(self) -> Frame | None:
+        return self.frame
 
     def command(self, linear: float, angular: float) -> None:
         """Dropped: the logged run already drove."""
@@ -244,71 +253,139 @@ def _read_patch_branch(root: py_trees.behaviour.Behaviour) -> py_trees.behaviour
 class _Replayer:
     """Perception, then the mission's own patch-reading branch (double-check, Bayes update), per logged tick.
 
-    Perceive's part is redone here (it needs a live camera): classify the reading, follow the
-    light between patches, debounce patches unless the logged robot was delivering or searching.
-    The branch is the compiled mission's, ticked as the tree ticks it whenever the logged robot
-    was free to read a patch; a delivery it starts is counted at once (the log holds the motion).
+    Perceive's part is redone here (it needs a live camera): from the logged readings, classify
+    each frame's band mean with the floor colour the classifier tracked, gated by the logged
+    patch detector's verdict; from the logged frames, the mission's own Perceive over the
+    pixels. Either way patches are debounced unless the logged robot was delivering, searching
+    or lifted. The branch is the compiled mission's, ticked on the clock the logged tree read
+    (full precision: a double-check's time test must fall on the same tick), whenever the
+    logged tree ticked it (its /bt/snapshot status), so a reading the run took is taken at the
+    same tick, never cut off by the delivery it started and read again after the turn. A
+    delivery it starts is counted at once (the log holds the motion).
     """
 
-    def __init__(self, mission: LoadedMission, frames: dict[int, dict[str, Any]] | None) -> None:
+    def __init__(self, mission: LoadedMission, frames: dict[int, dict[str, Any]] | None,
+                 log: LoggedRun | None = None) -> None:
         self.spec = mission.spec
         self.frames = frames
         self.classifier = make_classifier(mission.colour_spec)
         self.state = new_state(mission)
         self.clock = _LogClock()
-        self.branch = _read_patch_branch(compile_mission(mission).root)
+        root = compile_mission(mission).root
+        self.branch = _read_patch_branch(root)
         for node in self.branch.iterate():
             node.setup(hal=self.clock, state=self.state)
+        self.perceive: Perceive | None = None
+        if frames is not None:
+            self.perceive = next((n for n in root.iterate() if isinstance(n, Perceive)), None)
+            if self.perceive is not None:
+                self.perceive.setup(hal=self.clock, state=self.state)
+        self.branch_ticked = _branch_ticked(log, self.branch.name) if log is not None else None
 
     def run(self, ticks: list[dict[str, Any]], poses: list[dict[str, Any]]) -> list[PatchReading]:
         state = self.state
-        paused_before = False  # delivering or searching before this tick: Perceive then tracks no patches
+        paused_before = False  # delivering, searching or lifted before this tick: Perceive then tracks no patches
         floor_before: list[float] | None = None
         tracks_floor = hasattr(self.classifier, "floor_seen") and bool(getattr(self.spec.colours, "track_floor", False))
         delivered_at: list[float] = []
+        run_time: dict[float, float] = {}  # the clock the tree read -> the run's time, as logged
         for i, tick in enumerate(ticks):
-            self.clock.see(tick["t"], poses[i] if i < len(poses) else {})
-            colour = None
-            if tick["new_frame"]:
-                if self.frames is None:
-                    if tracks_floor and floor_before is not None:
-                        self.classifier.floor_seen = np.array(floor_before, dtype=float)
-                    colour = self._classify_reading(tick)
-                else:
-                    colour = self._classify_frame(tick)
-            state.new_frame = colour is not None
-            if colour is not None:
-                state.colour = colour
-                if not paused_before:
-                    state.tracker.observe(colour)
-            if paused_before:
-                if self.branch.status == Status.RUNNING:
-                    self.branch.stop(Status.INVALID)  # pre-empted by the delivery or search, as in the tree
+            clock = float(tick.get("clock", tick["t"]))
+            run_time[clock] = tick["t"]
+            self.clock.see(clock, poses[i] if i < len(poses) else {})
+            if self.perceive is not None:
+                self._perceive_frame(tick, paused_before)
             else:
+                colour = None
+                if tick["new_frame"]:
+                    if self.frames is None:
+                        if tracks_floor and floor_before is not None:
+                            self.classifier.floor_seen = np.array(floor_before, dtype=float)
+                        colour = self._classify_reading(tick)
+                    else:
+                        colour = self._classify_frame(tick)
+                state.new_frame = colour is not None
+                if colour is not None:
+                    state.colour = colour
+                    if not paused_before:
+                        state.tracker.observe(colour)
+            ticked = (not paused_before) if self.branch_ticked is None else self.branch_ticked(tick["t"])
+            if ticked:
                 self.branch.tick_once()
-            done = state.finish_delivery(tick["t"])  # a delivery the replayed models would make here
+            elif self.branch.status == Status.RUNNING:
+                self.branch.stop(Status.INVALID)  # pre-empted by the delivery or search, as in the tree
+            done = state.finish_delivery(clock)  # a delivery the replayed models would make here
             if done is not None:
                 delivered_at.append(done.time)
-            paused_before = bool(tick.get("delivering") or tick.get("searching"))
+            paused_before = bool(tick.get("delivering") or tick.get("searching") or tick.get("lifted"))
             if tick.get("floor_seen") is not None:
                 floor_before = tick["floor_seen"]
-        return [PatchReading(u.index, u.time, u.reading, u.office, u.probability, u.true_office,
-                             delivers=any(abs(u.time - d) < 1e-9 for d in delivered_at)) for u in state.updates]
+        return [PatchReading(u.index, run_time.get(u.time, u.time), u.reading, u.office, u.probability, u.true_office,
+                             delivers=any(abs(u.time - d) < 1e-9 for d in delivered_at),
+                             belief=tuple(float(p) for p in u.belief)) for u in state.updates]
+
+    def _perceive_frame(self, tick: dict[str, Any], paused_before: bool) -> None:
+        """The mission's Perceive on the logged frame (none logged: as if no new frame came)."""
+        assert self.perceive is not None and self.frames is not None
+        frame = self.frames.get(tick["frame_seq"]) if tick["new_frame"] else None
+        if frame is not None:
+            self.clock.frame = Frame(_decode(frame), float(tick["clock"]) - float(tick.get("frame_age_s") or 0.0)
+                                     if "clock" in tick else float(frame["t"]), int(frame["seq"]))
+        state = self.state
+        lifted = state.lifted
+        state.lifted = lifted or paused_before  # Perceive tracks no patches then, as the logged robot did not
+        try:
+            self.perceive.update()
+        finally:
+            state.lifted = lifted
 
     def _classify_reading(self, tick: dict[str, Any]) -> str | None:
         if tick.get("rgb") is None:
             return None
-        return self.classifier.classify_detail(np.array(tick["rgb"], dtype=float)).colour
+        rgb = np.array(tick["rgb"], dtype=float)
+        patch = tick.get("patch")  # None: a log from before the patch detector
+        if isinstance(self.classifier, CalibratedClassifier):
+            colour = self.classifier.classify_detail(rgb, on_patch=bool(patch)).colour
+        else:
+            colour = self.classifier.classify_detail(rgb).colour
+        return colour if patch is None or patch else NOTHING  # the classifier only names a patch's colour
 
     def _classify_frame(self, tick: dict[str, Any]) -> str | None:
         assert self.frames is not None
         frame = self.frames.get(tick["frame_seq"])
         if frame is None:
             return None  # not logged: as if no new frame came
-        image = decode_frame(frame, "the run log")  # refused above the pixel budget, before decoding
+        image = _decode(frame)
         perception = self.spec.perception
         line = detect_line(image, perception.line)
         colour = self.classifier.classify_detail(read_colour(image, perception.colour)).colour
         if colour == NOTHING and line.found and not self.state.tracker.on_patch:
             self.classifier.adapt(image, perception.colour, perception.line, line)  # follow the light, as Perceive
         return colour
+
+
+def _decode(frame: dict[str, Any]) -> np.ndarray:
+    """A logged JPEG camera frame as the RGB image perception reads (refused above the pixel budget)."""
+    return decode_frame(frame, "the run log")
+
+
+def _branch_ticked(log: LoggedRun, name: str) -> Any:
+    """``ticked(t)``: whether the logged tree ticked its node ``name`` on the tick at ``t`` (None: cannot tell).
+
+    A selector stops (INVALID, '-') the children below the one that ran, so a snapshot status
+    other than '-' is a tick; a snapshot holds until the next one.
+    """
+    tree = log.one(ch.TREE)
+    snapshots = log.messages(ch.SNAPSHOT)
+    ids = [n["id"] for n in (tree or {}).get("nodes", []) if n.get("name") == name]
+    if len(ids) != 1 or not snapshots:
+        return None
+    node = ids[0]
+    times = [s["t"] for s in snapshots]
+    ticked = [len(s["status"]) > node and s["status"][node] != "-" for s in snapshots]
+
+    def at(t: float) -> bool:
+        k = bisect.bisect_right(times, t) - 1
+        return ticked[k] if k >= 0 else False
+
+    return at

@@ -111,9 +111,15 @@ PERCEPTION = Channel("/perception", "mission_runner.Perception", _object(
      "distance": {**NUMBER_OR_NULL, "description": "Distance to the nearest class (nearest classifier)."},
      "floor_seen": {"type": ["array", "null"], "items": {"type": "number"},
                     "description": "The floor colour the classifier normalises by (nearest classifier)."},
+     "patch": {"type": ["boolean", "null"],
+               "description": "The colour-agnostic patch detector's verdict on the newest frame (colour is 'nothing' "
+                              "unless it saw a patch)."},
+     "clock": {"type": "number", "description": "The backend clock the tree read this tick, full precision "
+                                                "(replay ticks the mission's branch on it)."},
      "on_patch": {"type": "boolean"}, "episode": {"type": "integer", "description": "Patch episodes so far."},
      "delivering": {"type": "boolean", "description": "A delivery manoeuvre is under way."},
-     "searching": {"type": "boolean", "description": "A line search is moving the robot."}},
+     "searching": {"type": "boolean", "description": "A line search is moving the robot."},
+     "lifted": {"type": "boolean", "description": "The robot is off the floor (safety.lift)."}},
 ))
 
 BELIEF = Channel("/belief", "mission_runner.Belief", _object(

@@ -184,6 +184,7 @@ class RunLog:
         line = state.line
         pos = None if line is None else line.position_px
         floor = getattr(getattr(self._perceive, "classifier", None), "floor_seen", None)
+        seen = getattr(self._perceive, "patch", None)  # the colour-agnostic detector's verdict
         return {
             "t": t, "new_frame": bool(state.new_frame),
             "frame_seq": None if state.frame is None else int(state.frame.seq),
@@ -191,11 +192,16 @@ class RunLog:
             "line_found": bool(line is not None and line.found),
             "line_px": _num(pos, 3), "line_error_px": None if pos is None else _num(pos - self._setpoint, 3),
             "line_contrast": None if line is None else _num(line.contrast, 3),
-            "rgb": None if state.reading_rgb is None else [round(float(v), 4) for v in state.reading_rgb],
+            # full precision (JSON floats round-trip exactly): a replay reclassifies these and must get
+            # the same colour at a class boundary, and tick the tree on the very clock it read
+            "rgb": None if state.reading_rgb is None else [float(v) for v in state.reading_rgb],
             "colour": state.colour, "distance": _num(state.colour_distance, 4),
-            "floor_seen": None if floor is None else [round(float(v), 4) for v in floor],
+            "floor_seen": None if floor is None else [float(v) for v in floor],
+            "patch": None if seen is None else bool(seen.patch),
+            "clock": float(self.hal.now()),
             "on_patch": bool(state.tracker.on_patch), "episode": int(state.tracker.episode),
             "delivering": state.pending is not None, "searching": bool(state.searching),
+            "lifted": bool(state.lifted),
         }
 
     def _odometry(self) -> dict[str, float] | None:
@@ -230,14 +236,15 @@ class RunLog:
         width = min(self.spec.frame_width, w)
         if width != w:
             image = cv2.resize(image, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
-        ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
-                                [cv2.IMWRITE_JPEG_QUALITY, self.spec.jpeg_quality])
+        fmt = self.spec.frame_format
+        ok, jpeg = cv2.imencode(".png" if fmt == "png" else ".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
+                                [] if fmt == "png" else [cv2.IMWRITE_JPEG_QUALITY, self.spec.jpeg_quality])
         if not ok:
             return
         ns = self._start_ns + max(0, int(round(stamp * 1e9)))
         self._put(ch.CAMERA, stamp, {
             "timestamp": {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}, "frame_id": "camera",
-            "data": base64.b64encode(jpeg.tobytes()).decode("ascii"), "format": "jpeg",
+            "data": base64.b64encode(jpeg.tobytes()).decode("ascii"), "format": fmt,
             "t": round(stamp, 6), "seq": int(state.frame.seq),
         })
         self._last_frame_t = stamp
