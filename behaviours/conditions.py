@@ -42,7 +42,9 @@ class MissionDone(Condition):
         if state.pending is not None:
             return False  # never stop in the middle of a delivery
         reason = None
-        if self.stop_when.all_delivered and not state.remaining_targets:
+        if self.stop_when.all_delivered and state.tasks and not state.tasks_left:
+            reason = "all targets delivered" if not state.tasks_ordered else "all tasks done"
+        elif self.stop_when.all_delivered and not state.tasks and not state.remaining_targets:
             reason = "all targets delivered"
         elif self.stop_when.laps is not None and len(state.updates) >= math.ceil(self.stop_when.laps * state.n_offices):
             reason = f"{self.stop_when.laps:g} laps driven"

@@ -102,14 +102,17 @@ class BayesUpdate(MissionBehaviour):
                     probability=estimate.probability, true_office=true_office)
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
         deliverable = (
-            estimate.office in state.remaining_targets
+            state.task_here(estimate.office) is not None
             and estimate.probability > self.cfg.deliver_confidence  # the report's `self.conf > 0.5`
             and self._agreeing_readings() >= self.cfg.min_updates
         )
         if deliverable:
-            state.queue_delivery(DeliveryRecord(estimate.office, estimate.probability, now, true_office))
-            state.event(now, "delivery_started", office=estimate.office, confidence=estimate.probability,
-                        true_office=true_office)
+            task = state.task_here(estimate.office)
+            kind = state.tasks[task].kind if task is not None else "deliver"
+            state.queue_delivery(DeliveryRecord(estimate.office, estimate.probability, now, true_office, task=task,
+                                                kind=kind))
+            state.event(now, "delivery_started" if kind == "deliver" else "task_started", office=estimate.office,
+                        confidence=estimate.probability, true_office=true_office, task=task, task_kind=kind)
         return Status.SUCCESS
 
     def _agreeing_readings(self) -> int:
@@ -127,5 +130,6 @@ class FinishDelivery(MissionBehaviour):
         state = self.state
         done = state.finish_delivery(self.hal.now())
         if done is not None:
-            state.event(self.hal.now(), "delivery_finished", office=done.office)
+            kind = "delivery_finished" if done.kind == "deliver" else "task_finished"
+            state.event(self.hal.now(), kind, office=done.office, task=done.task, task_kind=done.kind)
         return Status.SUCCESS

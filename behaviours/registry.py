@@ -196,7 +196,7 @@ class DurationParams(_Params):
 
 
 class TaskParams(_Params):
-    task: int = Field(ge=0, description="Index of the task (0 = the mission's first).")
+    task: int = Field(ge=-1, description="Index of the task (0 = the mission's first; -1: a way back).")
 
 
 class DistanceParams(_Params):

@@ -78,12 +78,41 @@ class LineSighting:
 
 @dataclass
 class DeliveryRecord:
+    """A task decided at a patch (a delivery, for ``targets:``): where, how sure, and when."""
+
     office: int
     confidence: float
     time: float
     true_office: int | None
     heading0: float | None = None
     finished_time: float | None = None
+    task: int | None = None  # index into MissionState.tasks
+    kind: str = "deliver"
+
+
+#: A task's states, after VDA 5050's action states.
+WAITING, RUNNING, RETRIABLE, FINISHED, FAILED = "waiting", "running", "retriable", "finished", "failed"
+
+
+@dataclass
+class TaskRun:
+    """One task of the run and how it went (``state``: waiting, running, retriable, finished, failed)."""
+
+    office: int
+    kind: str  # deliver | pickup | signal | wait | actions | return
+    text: str = ""
+    optional: bool = False
+    retries: int = 0
+    on_failure_office: int | None = None
+    state: str = WAITING
+    attempts: int = 0
+    believed_office: int | None = None
+    true_office: int | None = None
+    time: float | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.state in (FINISHED, FAILED)
 
 
 @dataclass
@@ -125,31 +154,73 @@ class MissionState:
     failure: str | None = None
     events: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
     active: str = ""
+    tasks: list[TaskRun] = field(default_factory=list)  # what to do where; targets: deliver tasks
+    tasks_ordered: bool = False  # tasks are done in order (else whichever office comes first)
+    task_failure: str | None = None  # a critical task failed and the robot is returning (on_failure)
 
     # -- the delivery's life: queued by BayesUpdate, finished by FinishDelivery, dropped by WhileLifted
 
     def queue_delivery(self, record: DeliveryRecord) -> None:
-        """A delivery decided: the tree's Deliver branch runs it (one at a time)."""
+        """A delivery (a task) decided: the tree's Deliver (Tasks) branch runs it, one at a time."""
         if self.pending is not None:
             raise RuntimeError(f"a delivery to office {self.pending.office} is still pending")
         self.pending = record
+        if record.task is not None:
+            task = self.tasks[record.task]
+            task.state, task.attempts = RUNNING, task.attempts + 1
+            task.believed_office, task.true_office, task.time = record.office, record.true_office, record.time
+
+    def fail_task(self) -> TaskRun | None:
+        """The pending task's actions failed: retriable while retries are left, else failed. It is no longer pending."""
+        record, self.pending = self.pending, None
+        if record is None or record.task is None:
+            return None
+        task = self.tasks[record.task]
+        task.state = RETRIABLE if task.attempts <= task.retries else FAILED
+        return task
 
     def finish_delivery(self, time: float) -> DeliveryRecord | None:
         """The pending delivery done at ``time`` (None if there was none)."""
         done, self.pending = self.pending, None
         if done is not None:
             done.finished_time = time
-            self.deliveries.append(done)
+            if done.kind == "deliver":
+                self.deliveries.append(done)
+            if done.task is not None:
+                self.tasks[done.task].state = FINISHED
         return done
 
     def drop_delivery(self) -> DeliveryRecord | None:
         """The pending delivery abandoned (the robot was picked up); it stays undelivered."""
         dropped, self.pending = self.pending, None
+        if dropped is not None and dropped.task is not None and self.tasks[dropped.task].state == RUNNING:
+            self.tasks[dropped.task].state = WAITING  # not done: it is done when the office comes round again
         return dropped
 
     @property
     def delivered_offices(self) -> list[int]:
         return [d.office for d in self.deliveries]
+
+    def task_here(self, office: int) -> int | None:
+        """The task to do at ``office`` now, if any: the next one in order, or (unordered) any waiting one there."""
+        for i, task in enumerate(self.tasks):
+            if task.done:
+                continue
+            if self.task_failure is not None and task.kind != "return":
+                continue  # a critical task failed: the rest is abandoned, only the way back is left
+            if task.kind == "return" and self.task_failure is None and any(not e.done for e in self.tasks[:i]):
+                return None  # the way back comes after everything else
+            if task.office == office and task.state in (WAITING, RETRIABLE):
+                return i
+            if self.tasks_ordered:
+                return None  # the next task is elsewhere: pass this office without acting
+        return None
+
+    @property
+    def tasks_left(self) -> list[int]:
+        """Indices of the tasks not finished or failed yet."""
+        return [i for i, task in enumerate(self.tasks)
+                if not task.done and (self.task_failure is None or task.kind == "return")]
 
     @property
     def remaining_targets(self) -> list[int]:

@@ -24,10 +24,15 @@ from typing import Any
 import numpy as np
 import py_trees
 
+from behaviours.decorators import HalTimeout
+from behaviours.tasks import RETURN
 from behaviours.registry import BuildContext, build
-from behaviours.state import MissionState, PatchTracker
+from behaviours.state import MissionState, PatchTracker, TaskRun
 from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
+from missions import trees
+from missions.errors import MissionError
 from missions.loaded import LoadedMission
+from missions.schema import Laps
 
 Status = py_trees.common.Status
 
@@ -53,7 +58,12 @@ def new_state(mission: LoadedMission) -> MissionState:
         prior = start_prior(mission.n_offices, mission.start_before, loc.start_confidence)
     filt = LoopBayesFilter(mission.colours, transition, loc.measurement_model, prior=prior, uniform_mix=loc.uniform_mix)
     pd = mission.spec.patch_detection
+    tasks = [TaskRun(p.office, p.kind, p.text, p.optional, p.retries, p.on_failure_office) for p in mission.tasks]
+    if mission.finish_office is not None:
+        tasks.append(TaskRun(mission.finish_office, "return", "stop here"))
     return MissionState(
+        tasks=tasks,
+        tasks_ordered=mission.tasks_ordered,
         filter=filt,
         targets=mission.targets,
         n_offices=mission.n_offices,
@@ -75,20 +85,67 @@ def node(mission: LoadedMission, type_name: str, name: str, **params: Any) -> py
     return build(type_name, name, build_context(mission), params or None)
 
 
-def delivery_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
+def delivery_manoeuvre(mission: LoadedMission, side: str = "left", label: str = "") -> list[py_trees.behaviour.Behaviour]:
+    """The mission's delivery: approach, turn towards the office (mirrored on the right), pause, turn back."""
     d = mission.spec.delivery
+    sign = -1.0 if side == "right" else 1.0
+    at = f" ({label})" if label else ""
     steps: list[py_trees.behaviour.Behaviour] = []
     if d.approach_s > 0:
-        steps.append(node(mission, "DriveFor", "Approach office", speed=d.approach_speed, s=d.approach_s))
+        steps.append(node(mission, "DriveFor", f"Approach office{at}", speed=d.approach_speed, s=d.approach_s))
     turn = "OdometryTurn" if d.turn_control == "odometry" else "TimedTurn"
-    steps.append(node(mission, turn, "Turn to office", deg=d.turn_deg, rate=d.angular_speed))
-    steps.append(node(mission, "DriveFor", "Hand over mail", speed=0.0, s=d.pause_s))
-    back = 0.0 if d.turn_control == "odometry" else -d.turn_deg  # odometry: back to the start heading
-    steps.append(node(mission, turn, "Turn back", deg=back, rate=d.angular_speed))
+    steps.append(node(mission, turn, f"Turn to office{at}", deg=sign * d.turn_deg, rate=d.angular_speed))
+    steps.append(node(mission, "DriveFor", f"Hand over mail{at}", speed=0.0, s=d.pause_s))
+    back = 0.0 if d.turn_control == "odometry" else -sign * d.turn_deg  # odometry: back to the start heading
+    steps.append(node(mission, turn, f"Turn back{at}", deg=back, rate=d.angular_speed))
     if d.depart_s > 0:
-        steps.append(node(mission, "DriveFor", "Depart", speed=d.depart_speed, s=d.depart_s))
-    steps.append(node(mission, "FinishDelivery", "Mark delivered"))
+        steps.append(node(mission, "DriveFor", f"Depart{at}", speed=d.depart_speed, s=d.depart_s))
+    return steps
+
+
+def delivery_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
+    """``targets:``: one delivery manoeuvre for every target."""
+    steps = [*delivery_manoeuvre(mission), node(mission, "FinishDelivery", "Mark delivered")]
     return _seq("Deliver", [node(mission, "DeliveryPending", "Delivery pending?"), *steps], memory=True)
+
+
+def task_branches(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
+    """``tasks:``: one branch per task (and the way back, with finish: return_to), under a Tasks selector."""
+    branches = [task_branch(mission, i, task) for i, task in enumerate(mission.tasks)]
+    if mission.finish_office is not None or any(task.on_failure_office is not None for task in mission.tasks):
+        branches.append(_seq("Stop on the way back", [   # finish: return_to, or a task's on_failure
+            node(mission, "TaskPending", "Back where to stop?", task=RETURN),
+            node(mission, "StartTask", "Stopping", task=RETURN),
+            node(mission, "FinishDelivery", "Stopped")], memory=True))
+    return py_trees.composites.Selector(name="Tasks", memory=False, children=branches)
+
+
+def task_branch(mission: LoadedMission, i: int, task: Any) -> py_trees.behaviour.Behaviour:
+    label = mission.labels[task.office]
+    title = f"Task {i + 1}: {task.text} at {label}"
+    if task.kind in ("deliver", "pickup"):
+        actions = delivery_manoeuvre(mission, task.side, f"task {i + 1}")
+    elif task.kind == "signal":
+        actions = [node(mission, "Signal", f"Signal (task {i + 1})")]
+    else:
+        actions = [_step(mission, verb, value, f"{verb} {value:g} (task {i + 1})") for verb, value in task.steps]
+    body: py_trees.behaviour.Behaviour = _seq(f"Do task {i + 1}", actions, memory=True)
+    if task.timeout_s is not None:
+        body = HalTimeout(f"Within {task.timeout_s:g} s", body, task.timeout_s)
+    attempt = py_trees.composites.Selector(name=f"Try task {i + 1}", memory=True, children=[
+        body, node(mission, "FailTask", f"Task {i + 1} failed", task=i)])
+    return _seq(title, [node(mission, "TaskPending", f"Task {i + 1} pending?", task=i),
+                        node(mission, "StartTask", f"Start task {i + 1}", task=i),
+                        attempt, node(mission, "FinishDelivery", f"Task {i + 1} done")], memory=True)
+
+
+def _step(mission: LoadedMission, verb: str, value: float, name: str) -> py_trees.behaviour.Behaviour:
+    rate = mission.spec.delivery.angular_speed
+    if verb == "turn":
+        return node(mission, "TurnBy", name, deg=value, rate=rate)
+    if verb == "drive":
+        return node(mission, "DriveDistance", name, m=value)
+    return node(mission, "DriveFor", name, speed=0.0, s=value)  # pause, wait
 
 
 def search_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
@@ -118,9 +175,31 @@ def cross_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
 
 
 def compile_mission(mission: LoadedMission) -> CompiledMission:
+    """The mission's tree: its ``tree:`` (YAML or a BT.CPP XML file), else the one its sections make."""
+    if mission.spec.tree is not None:
+        return CompiledMission(mission, trees.build(tree_elements(mission), build_context(mission)))
+    return CompiledMission(mission, default_tree(mission))
+
+
+def tree_elements(mission: LoadedMission) -> trees.Element:
+    tree = mission.spec.tree
+    if isinstance(tree, str):
+        if not tree.lower().endswith(".xml"):
+            raise MissionError(f"expected a BehaviorTree.CPP XML file (.xml), got '{tree}'", where=mission.where("tree"),
+                               field="tree")
+        path = mission.base_dir / tree
+        if not path.is_file():
+            raise MissionError(f"no tree file {path}; write one with `mission show --xml`", where=mission.where("tree"),
+                               field="tree")
+        return trees.from_xml(path)
+    return trees.from_yaml(tree, lambda p: mission.where(*p))
+
+
+def default_tree(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
     spec = mission.spec
-    finish = _seq("Finish", [node(mission, "MissionDone", "Mission done?"), node(mission, "Halt", "Stop", status="success")],
-                  memory=False)
+    laps = mission.spec.finish.laps if isinstance(mission.spec.finish, Laps) else None
+    done = node(mission, "MissionDone", "Mission done?", **({"laps": laps, "all_delivered": False} if laps else {}))
+    finish = _seq("Finish", [done, node(mission, "Halt", "Stop", status="success")], memory=False)
     read_patch = _seq("Read patch", [
         node(mission, "NewPatch", "New patch?"),
         node(mission, "DoubleCheck", "Double-check colour"),
@@ -128,11 +207,12 @@ def compile_mission(mission: LoadedMission) -> CompiledMission:
     ], memory=True)
     behave = py_trees.composites.Selector(
         name="Behave", memory=False,
-        children=[*lift_branch(mission), stale_camera_guard(mission), finish, delivery_branch(mission), read_patch,
+        children=[*lift_branch(mission), stale_camera_guard(mission), finish,
+                  task_branches(mission) if mission.tasks_ordered or mission.finish_office is not None
+                  else delivery_branch(mission), read_patch,
                   cross_branch(mission), *search_branch(mission), node(mission, "FollowLine", "Follow line")]
     )
-    root = _seq(spec.name or "Mission", [node(mission, "Perceive", "Perceive"), behave], memory=False)
-    return CompiledMission(mission, root)
+    return _seq(spec.name or "Mission", [node(mission, "Perceive", "Perceive"), behave], memory=False)
 
 
 def belief_summary(belief: np.ndarray) -> str:

@@ -68,10 +68,22 @@ class RunResult:
             out["missed_targets"] = missed_targets(s)
             out["offices_to_localize"] = offices_to_localize(s)
             out["true_offices"] = [u.true_office for u in s.updates]
+        if s.tasks_ordered or any(task.kind == "return" for task in s.tasks):
+            out["tasks"] = [task_summary(task, self.simulated) for task in s.tasks if task.kind != "return"]
         if s.colour_fit is not None:
             out["calibration_fit"] = s.colour_fit.summary()  # when readings stopped fitting the calibration
         out.update(self.extra)
         return out
+
+
+def task_summary(task: Any, simulated: bool) -> dict[str, Any]:
+    """One task as the JSON summary gives it: where, what, whether done, and where it really was."""
+    item: dict[str, Any] = {"at": task.office, "do": task.text, "done": task.state == "finished", "state": task.state,
+                            "attempts": task.attempts, "office": task.believed_office,
+                            "time_s": None if task.time is None else round(task.time, 3)}
+    if simulated:
+        item["true_office"] = task.true_office
+    return item
 
 
 def false_deliveries(state: MissionState) -> list[dict[str, Any]]:
@@ -126,8 +138,13 @@ def run_mission(
                 break
             if state.finished is not None:
                 missing = state.remaining_targets if mission.spec.stop_when.all_delivered else []
-                if missing:
+                undone = [i + 1 for i, task in enumerate(state.tasks) if task.state != "finished" and not task.optional]
+                if state.task_failure is not None:
+                    outcome, reason = "failed", f"{state.task_failure}; {state.finished}"
+                elif missing:
                     outcome, reason = "failed", f"{state.finished} with targets {missing} not delivered"
+                elif state.tasks_ordered and undone:
+                    outcome, reason = "failed", f"{state.finished} with tasks {undone} not done"
                 else:
                     outcome, reason = "completed", state.finished
                 break
@@ -141,8 +158,12 @@ def run_mission(
         _stop_everything(root, hal)
     sim_time = hal.now() - t0
     last = list(hal.last_command) if hal.last_command is not None else None
+    truth = hal.ground_truth()
+    finish = {"stopped_at_office": int(state.filter.estimate().office)}
+    if truth is not None:
+        finish["stopped_at_true_office"] = truth.office_under_camera
     return RunResult(outcome, reason, state, sim_time, time.monotonic() - wall0, ticks,
-                     hal.ground_truth() is not None, mission.spec.name, extra={"last_command": last})
+                     truth is not None, mission.spec.name, extra={"last_command": last, "finish": finish})
 
 
 def _setup(root: Any, hal: Backend, state: MissionState) -> None:

@@ -20,6 +20,7 @@ import py_trees
 from pydantic import BaseModel
 
 from behaviours.base import Condition
+from behaviours.decorators import HalTimeout
 
 Behaviour = py_trees.behaviour.Behaviour
 #: Attributes every py_trees behaviour has; the rest of a leaf's public attributes are its configuration.
@@ -50,7 +51,13 @@ class TreeNode:
             return "Parallel"
         if self.kind == "Decorator" and isinstance(self.behaviour, py_trees.decorators.Inverter):
             return "Inverter"
-        return type(self.behaviour).__name__
+        if isinstance(self.behaviour, py_trees.decorators.Retry):
+            return "RetryUntilSuccessful"
+        if isinstance(self.behaviour, py_trees.decorators.Repeat):
+            return "Repeat"
+        if isinstance(self.behaviour, HalTimeout):
+            return "Timeout"
+        return getattr(self.behaviour, "node_type", None) or type(self.behaviour).__name__
 
 
 def _kind(b: Behaviour) -> str:
@@ -298,6 +305,9 @@ def ports(behaviour: Behaviour) -> list[Port]:
     section called ``cfg`` adds no prefix) and described by the mission schema.
     """
     out: list[Port] = []
+    settings = getattr(behaviour, "node_settings", None)
+    if getattr(behaviour, "node_type", None) is not None:  # built by the registry: its settings are its ports
+        return _config_ports("", settings, "") if isinstance(settings, BaseModel) else []
     for attr, value in vars(behaviour).items():
         if attr.startswith("_") or attr in _BASE_ATTRS:
             continue
@@ -313,7 +323,14 @@ def tree_id(name: str) -> str:
     return ident if ident[0].isalpha() else f"Mission{ident}"
 
 
-_BUILTIN = {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "Parallel", "Inverter"}
+_BUILTIN = {"Sequence", "ReactiveSequence", "Fallback", "ReactiveFallback", "Parallel", "Inverter",
+            "RetryUntilSuccessful", "Repeat", "Timeout"}
+#: BT.CPP's decorator attributes, from the py_trees decorator they are built as (missions/trees.py).
+_DECORATOR_PORTS = {
+    "RetryUntilSuccessful": lambda b: ("num_attempts", b.num_failures),
+    "Repeat": lambda b: ("num_cycles", b.num_success),
+    "Timeout": lambda b: ("msec", round(b.duration_s * 1000)),
+}
 
 
 def to_btcpp_xml(root: Behaviour, source: str = "") -> str:
@@ -330,6 +347,9 @@ def to_btcpp_xml(root: Behaviour, source: str = "") -> str:
         parts = [f"name={quoteattr(n.name)}"]
         if n.kind == "Parallel":
             parts += _parallel_ports(n)
+        elif n.btcpp in _DECORATOR_PORTS:
+            attr, value = _DECORATOR_PORTS[n.btcpp](n.behaviour)
+            parts.append(f'{attr}="{value}"')
         elif n.btcpp not in _BUILTIN:
             node_ports = ports(n.behaviour)
             kind = "Condition" if n.kind == "Condition" else ("Decorator" if n.kind == "Decorator" else "Action")

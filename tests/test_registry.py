@@ -21,9 +21,9 @@ from missions.compiler import build_context, compile_mission
 from missions.loader import load_mission
 
 #: Method calls that change the field they are called on (or, for MissionState's own methods, these fields).
-MUTATING = {"append", "observe", "mark_handled", "predict", "update", "relocalize", "shift_mix"}
-STATE_METHODS = {"queue_delivery": ("pending",), "finish_delivery": ("pending", "deliveries"),
-                 "drop_delivery": ("pending",), "event": ("events",)}
+MUTATING = {"append", "insert", "observe", "mark_handled", "predict", "update", "relocalize", "shift_mix"}
+STATE_METHODS = {"queue_delivery": ("pending", "tasks"), "finish_delivery": ("pending", "deliveries", "tasks"),
+                 "drop_delivery": ("pending", "tasks"), "fail_task": ("pending", "tasks"), "event": ("events",)}
 
 
 def _is_state(node: ast.AST) -> bool:
@@ -35,8 +35,8 @@ def _is_state(node: ast.AST) -> bool:
 
 def _field_of(node: ast.AST) -> str | None:
     """``state.X...`` -> X."""
-    while isinstance(node, ast.Attribute):
-        if _is_state(node.value):
+    while isinstance(node, (ast.Attribute, ast.Subscript)):
+        if isinstance(node, ast.Attribute) and _is_state(node.value):
             return node.attr
         node = node.value
     return None
@@ -56,10 +56,12 @@ def written_fields(cls: type) -> set[str]:
     out: set[str] = set()
     aliases: dict[str, str] = {}  # local name -> the state field it holds (``filt = state.filter``)
     for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+        target = node.targets[0] if isinstance(node, ast.Assign) and len(node.targets) == 1 else \
+            node.target if isinstance(node, ast.AnnAssign) and node.value is not None else None
+        if isinstance(target, ast.Name):
             held = _field_of(node.value)
             if held:
-                aliases[node.targets[0].id] = held
+                aliases[target.id] = held
     for node in ast.walk(tree):
         targets: list[ast.AST] = []
         if isinstance(node, ast.Assign):
@@ -90,7 +92,7 @@ def test_each_node_type_declares_exactly_the_fields_it_writes(name: str) -> None
 def test_every_run_state_field_has_a_documented_writer() -> None:
     use = state_use()
     by_runner = {"active"}  # the runner records which leaf was active
-    set_at_start = {"filter", "targets", "n_offices"}  # given when the state is made (missions.compiler.new_state)
+    set_at_start = {"filter", "targets", "n_offices", "tasks_ordered"}  # given when the state is made (missions.compiler.new_state)
     for f in fields(MissionState):
         if f.name in by_runner | set_at_start:
             continue
