@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "architecture.svg"
 #: Rows top to bottom, as the layers contract has them; each box is a package (or a few modules).
 ROWS: list[list[tuple[str, str, tuple[str, ...]]]] = [
-    [("commands", "the commands: run-mission, mission check/show/doctor/calibrate/report, replay", ("missions.commands",)),
+    [("commands", "run-mission, mission, replay, report", ("missions.commands",)),
      ("testing", "the test rig (SimRig)", ("missions.testing",)),
      ("telemetry", "run logs (MCAP)", ("missions.telemetry",))],
     [("mission language", "schema, loader, checks, compiler, runner, backends", (
@@ -33,7 +33,7 @@ ROWS: list[list[tuple[str, str, tuple[str, ...]]]] = [
      ],
     [("hal.sim", "the simulator", ("hal.sim",)), ("hal.real", "TurtleBot3, XM430, camera", ("hal.real",))],
 ]
-W, H, GAP_X, GAP_Y, MARGIN = 230, 58, 30, 46, 20
+W, H, GAP_X, GAP_Y, MARGIN = 230, 58, 30, 56, 50
 
 
 def owner(module: str) -> str | None:
@@ -73,13 +73,16 @@ def svg(links: set[tuple[str, str]]) -> str:
             pos[name] = (x0 + c * (W + GAP_X), MARGIN + r * (H + GAP_Y))
     for a, b in sorted(links):
         (xa, ya), (xb, yb) = pos[a], pos[b]
-        same_row = ya == yb
-        x1, y1 = xa + W / 2, ya + (H / 2 if same_row else H)
-        x2, y2 = xb + W / 2, yb + (H / 2 if same_row else 0)
-        if same_row:
-            x1, x2 = (xa + W, xb) if xa < xb else (xa, xb + W)
-        parts.append(f'<line x1="{x1:.0f}" y1="{y1:.0f}" x2="{x2:.0f}" y2="{y2:.0f}" stroke="#555" '
-                     f'stroke-width="1.2" marker-end="url(#a)" opacity="0.7"/>')
+        if ya == yb:  # same row: an arc over the boxes between
+            x1, x2, y = xa + W / 2, xb + W / 2, ya
+            path = f"M{x1:.0f},{y:.0f} Q{(x1 + x2) / 2:.0f},{y - 40:.0f} {x2:.0f},{y:.0f}"
+        else:
+            down = yb > ya
+            x1, y1 = xa + W / 2 + (xb - xa) * 0.12, ya + (H if down else 0)
+            x2, y2 = xb + W / 2 - (xb - xa) * 0.12, yb + (0 if down else H)
+            path = f"M{x1:.0f},{y1:.0f} L{x2:.0f},{y2:.0f}"
+        parts.append(f'<path d="{path}" fill="none" stroke="#555" stroke-width="1.2" marker-end="url(#a)" '
+                     'opacity="0.6"/>')
     for row in ROWS:
         for name, note, _ in row:
             x, y = pos[name]

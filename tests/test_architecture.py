@@ -49,3 +49,9 @@ def test_a_circle_between_modules_breaks_the_no_circles_contract(tmp_path: Path)
     colour.write_text(colour.read_text() + "\nfrom perception import normalise  # noqa: E402,F401\n")
     proc = lint(tree)
     assert proc.returncode != 0 and "no import circles" in proc.stdout
+
+
+def test_the_readme_picture_is_drawn_from_the_code_as_it_is() -> None:
+    proc = subprocess.run([sys.executable, str(ROOT / "docs" / "architecture.py"), "--check"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
