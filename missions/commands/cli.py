@@ -127,6 +127,9 @@ def _parser_run() -> argparse.ArgumentParser:
     p.add_argument("--log", default="runs", metavar="DIR",
                    help="write the run log (MCAP) into DIR, or to DIR itself if it ends in .mcap (default: ./runs)")
     p.add_argument("--no-log", action="store_true", help="write no run log")
+    p.add_argument("--live", metavar="[HOST:]PORT",
+                   help="serve the run live over the Foxglove WebSocket protocol (localhost unless HOST is given; "
+                        "0.0.0.0:PORT serves every interface; port 0 picks a free one). Needs foxglove-sdk")
     p.add_argument("--replay", metavar="RUN",
                    help="do not drive: re-run perception and localization over the run log RUN (an .mcap file, or "
                         "a folder: its newest log), with the models of the mission given (default: the logged one)")
@@ -174,6 +177,7 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     # Ctrl-C must stop the robot even when the launcher ignored SIGINT (a shell's background job).
     previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     run_log = None
+    live_server = None
     backend: Backend | None = None
     try:
         mission = load_mission(args.mission)
@@ -185,7 +189,8 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         live = None if args.quiet or not sys.stderr.isatty() else StatusLine(
             mission.labels, sys.stderr, simulated=args.sim or mission.spec.robot.backend == "sim")
         progress = Progress(mission, enabled=not args.quiet, status=live)
-        run_log = _open_run_log(args, mission, compiled, backend, argv)
+        live_server = _start_live(args, mission)
+        run_log = _open_run_log(args, mission, compiled, backend, argv, live_server)
         with run_log if run_log is not None else contextlib.nullcontext():
             try:
                 result = run_mission(compiled, backend, max_time_s=args.max_time,
@@ -207,6 +212,8 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, previous_int)
+        if live_server is not None:
+            live_server.close()
     _report(result, args.json)
     if run_log is not None and not args.quiet:
         print(f"run log: {run_log.path} (figures: mission report {run_log.path})", file=sys.stderr)
@@ -230,8 +237,22 @@ def _report(result: RunResult, as_json: bool) -> None:
           f"in {result.sim_time_s:.1f} s ({result.ticks} ticks, {result.wall_time_s:.1f} s wall)", file=sys.stderr)
 
 
+def _start_live(args: argparse.Namespace, mission: LoadedMission) -> Any:
+    """The Foxglove WebSocket server of ``--live`` (None without it); says where it listens."""
+    if args.live is None:
+        return None
+    from missions.telemetry.live import LiveServer, parse_address
+
+    address = parse_address(args.live)
+    if args.no_log:
+        raise UsageError("--live serves the run log's messages: drop --no-log")
+    server = LiveServer(address, name=f"mission-runner: {mission.spec.name}")
+    print(f"run-mission: {server.listening_line()}", file=sys.stderr, flush=True)
+    return server
+
+
 def _open_run_log(args: argparse.Namespace, mission: LoadedMission, compiled: Any, backend: Backend,
-                  argv: Sequence[str] | None) -> Any:
+                  argv: Sequence[str] | None, live: Any = None) -> Any:
     """The run log for this run (see missions/telemetry), or None with --no-log."""
     if args.no_log:
         return None
@@ -244,7 +265,7 @@ def _open_run_log(args: argparse.Namespace, mission: LoadedMission, compiled: An
     world = getattr(backend, "world", None)  # the simulator's floor, for the trajectory figure
     return RunLog(new_log_path(args.log, args.mission, name, seed), compiled, backend, backend=name, seed=seed,
                   argv=list(sys.argv[1:] if argv is None else argv),
-                  world=world_sketch(world) if world is not None else None)
+                  world=world_sketch(world) if world is not None else None, live=live)
 
 
 def _each_tick(*observers: Any) -> Any:

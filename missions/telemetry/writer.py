@@ -81,11 +81,13 @@ class RunLog:
     """
 
     def __init__(self, path: str | Path, compiled: CompiledMission, hal: Backend, *, backend: str,
-                 seed: int | None = None, argv: Sequence[str] = (), world: dict[str, Any] | None = None) -> None:
+                 seed: int | None = None, argv: Sequence[str] = (), world: dict[str, Any] | None = None,
+                 live: Any = None) -> None:
         self.path = Path(path)
         mission = compiled.mission
         self.spec = mission.spec.log
         self.hal = hal
+        self.live = live  # a missions.telemetry.live.LiveServer: every message, and the newest frame, also go there
         self._nodes = flatten(compiled.root)
         self._behaviours = [n.behaviour for n in self._nodes]
         self._last_status = self._last_active = ""
@@ -136,8 +138,11 @@ class RunLog:
 
     def _put(self, channel: ch.Channel, t: float, message: dict[str, Any]) -> None:
         ns = self._start_ns + max(0, int(round(t * 1e9)))
-        self._writer.add_message(self._ids[channel.topic], log_time=ns, publish_time=ns, data=_dumps(message))
+        data = _dumps(message)
+        self._writer.add_message(self._ids[channel.topic], log_time=ns, publish_time=ns, data=data)
         self.messages += 1
+        if self.live is not None:
+            self.live.put(channel.topic, ns, data)
 
     def flush(self) -> None:
         """Close the open chunk and put everything on disk (one write)."""
@@ -173,6 +178,9 @@ class RunLog:
             self._last_status, self._last_active = status, state.active
         self._put(ch.POSE, t, {"t": t, "odom": self._odometry(), "true": self._truth()})
         self._log_events(state)
+        if self.live is not None and state.new_frame and state.frame is not None:
+            stamp = state.frame.stamp - self._t0
+            self.live.frame(state.frame.image, self._start_ns + max(0, int(round(stamp * 1e9))), stamp, state.frame.seq)
         if self.spec.frames_hz > 0 and state.new_frame and state.frame is not None:
             stamp = state.frame.stamp - self._t0
             if stamp - self._last_frame_t >= 1.0 / self.spec.frames_hz - 1e-6:
