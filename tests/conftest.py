@@ -50,3 +50,20 @@ def backends(frames) -> Iterator[Callable[..., Backend]]:
     yield make
     for backend in reversed(made):
         backend.close()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def run_logs_in_a_temporary_folder(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Every run a test starts without --log (in-process or a child) logs into a temporary folder,
+    never the user's ./runs, where `mission report runs/` would pick a test's log as the newest."""
+    import os
+
+    from missions.commands.cli import LOG_DIR_ENV
+
+    previous = os.environ.get(LOG_DIR_ENV)
+    os.environ[LOG_DIR_ENV] = str(tmp_path_factory.mktemp("runs"))
+    yield
+    if previous is None:
+        os.environ.pop(LOG_DIR_ENV, None)
+    else:
+        os.environ[LOG_DIR_ENV] = previous

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import signal
 import sys
 from typing import Any, NoReturn, Sequence
@@ -124,8 +125,9 @@ def _parser_run() -> argparse.ArgumentParser:
     p.add_argument("--camera", metavar="SRC",
                    help="real robot: camera index, /dev/videoN, GStreamer pipeline, video file or image folder "
                         "(overrides robot.camera.source)")
-    p.add_argument("--log", default="runs", metavar="DIR",
-                   help="write the run log (MCAP) into DIR, or to DIR itself if it ends in .mcap (default: ./runs)")
+    p.add_argument("--log", default=None, metavar="DIR",
+                   help="write the run log (MCAP) into DIR, or to DIR itself if it ends in .mcap "
+                        f"(default: ${LOG_DIR_ENV} if set, else ./runs)")
     p.add_argument("--no-log", action="store_true", help="write no run log")
     p.add_argument("--live", metavar="[HOST:]PORT",
                    help="serve the run live over the Foxglove WebSocket protocol (localhost unless HOST is given; "
@@ -164,6 +166,10 @@ def _positive(text: str) -> float:
 
 def _raise_interrupted(signum: int, frame: Any) -> None:
     raise Interrupted(signal.Signals(signum).name)
+
+
+#: Where run logs go without --log (tests set it to a temporary folder: never the user's ./runs).
+LOG_DIR_ENV = "MISSION_RUNNER_LOG_DIR"
 
 
 def run_mission_main(argv: Sequence[str] | None = None) -> int:
@@ -263,7 +269,8 @@ def _open_run_log(args: argparse.Namespace, mission: LoadedMission, compiled: An
     name = "sim" if args.sim else mission.spec.robot.backend
     seed = args.seed if name == "sim" else None
     world = getattr(backend, "world", None)  # the simulator's floor, for the trajectory figure
-    return RunLog(new_log_path(args.log, args.mission, name, seed), compiled, backend, backend=name, seed=seed,
+    folder = args.log or os.environ.get(LOG_DIR_ENV) or "runs"
+    return RunLog(new_log_path(folder, args.mission, name, seed), compiled, backend, backend=name, seed=seed,
                   argv=list(sys.argv[1:] if argv is None else argv),
                   world=world_sketch(world) if world is not None else None, live=live)
 
