@@ -435,9 +435,11 @@ def _report_run(run: str, out: str | None) -> int:
     from missions.commands.report import make_report
 
     report = make_report(run, out)
-    print(report.summary)
+    print(report.summary, flush=True)
     for path in report.files:
         print(f"wrote {path}", file=sys.stderr)
+    if report.warning is not None:
+        print(f"mission: warning: {report.warning}", file=sys.stderr)
     return 0
 
 

@@ -34,6 +34,7 @@ FIGURES = ("belief_at_patches.png", "belief_heatmap.png", "line_and_commands.png
 class Report:
     summary: str
     files: list[Path]
+    warning: str | None = None  # figures not drawn (matplotlib missing): the summary is still whole
 
 
 def default_out_dir(log_path: Path) -> Path:
@@ -45,7 +46,13 @@ def make_report(run: str | Path, out_dir: str | Path | None = None) -> Report:
     """Write the figures and ``summary.txt`` for the log ``run``; return the summary and the files."""
     log = read_log(run, frames=False)  # the report counts frames; their images stay on disk
     out = Path(out_dir) if out_dir is not None else default_out_dir(log.path)
-    plt = _pyplot()
+    text = summary_text(log)  # needs no plotting library
+    try:
+        plt = _pyplot()
+    except MissingExtra as exc:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.txt").write_text(text + "\n", encoding="utf-8")
+        return Report(text, [out / "summary.txt"], warning=f"no figures: {exc}")
     out.mkdir(parents=True, exist_ok=True)
     files = []
     for name, draw in (("belief_at_patches.png", belief_at_patches), ("belief_heatmap.png", belief_heatmap),
@@ -57,7 +64,6 @@ def make_report(run: str | Path, out_dir: str | Path | None = None) -> Report:
         fig.savefig(path, dpi=100)
         plt.close(fig)
         files.append(path)
-    text = summary_text(log)
     (out / "summary.txt").write_text(text + "\n", encoding="utf-8")
     files.append(out / "summary.txt")
     return Report(text, files)
