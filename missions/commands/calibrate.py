@@ -99,6 +99,13 @@ def _logged_frames(path: Path) -> Iterator[tuple[float, np.ndarray]]:
     from missions.telemetry import channels
     from missions.telemetry.reader import decode_frame, iter_messages
 
+    for _topic, start in iter_messages(path, (channels.RUN_START.topic,)):
+        hz, tick = (start.get("log") or {}).get("frames_hz"), start.get("tick_hz")
+        if isinstance(hz, (int, float)) and isinstance(tick, (int, float)) and hz < tick:
+            raise CalibrationError(f"{path}: the run log holds camera frames at {hz:g} Hz, too few to see every "
+                                   f"patch (the robot ticked at {tick:g} Hz); log a lap with "
+                                   f"`log: {{frames_hz: {tick:g}}}` in the mission")
+        break
     count = 0
     for _topic, frame in iter_messages(path, (channels.CAMERA.topic,)):  # streamed: one frame in memory
         count += 1

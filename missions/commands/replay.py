@@ -182,6 +182,15 @@ def replay_log(log: LoggedRun, mission: LoadedMission, models_from: str, *, sour
     if source == "frames" and not frames:
         raise RunLogError(f"{log.path}: the log has no camera frames; replay from the readings, or log frames "
                           "(mission log.frames_hz) in the next run")
+    if source == "frames" and coverage < FRAMES_ENOUGH:
+        hz = (log.start.get("log") or {}).get("frames_hz")
+        tick = log.start.get("tick_hz")
+        raise RunLogError(f"{log.path}: its camera frames cover {coverage:.0%} of the frames the robot used "
+                          f"(log.frames_hz {hz:g} against {tick:g} Hz ticks), too few to replay from: log the "
+                          f"run with `log: {{frames_hz: {tick:g}}}` in the mission, or --replay-from readings"
+                          if isinstance(hz, (int, float)) and isinstance(tick, (int, float)) else
+                          f"{log.path}: its camera frames cover {coverage:.0%} of the frames the robot used, too "
+                          "few to replay from: raise log.frames_hz to the tick rate, or --replay-from readings")
     start = log.start
     result = ReplayResult(log.path, start["mission"], models_from, source, coverage, tuple(start["labels"]),
                           tuple(start["colours"]), tuple(start["targets"]))
