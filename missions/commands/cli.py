@@ -179,6 +179,11 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         return _replay(args)
     if args.mission is None:
         parser.error("a mission file is required (or --replay RUN)")
+    if args.replay_mission is not None:
+        parser.error("--mission OTHER.yaml goes with --replay RUN; to run a mission, give its file first")
+    for option, value in (("--port", args.port), ("--camera", args.camera)):
+        if value is not None and args.sim:
+            print(f"run-mission: warning: {option} is for a real robot; ignored with --sim", file=sys.stderr)
     previous = signal.signal(signal.SIGTERM, _raise_interrupted)
     # Ctrl-C must stop the robot even when the launcher ignored SIGINT (a shell's background job).
     previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
