@@ -58,14 +58,18 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
             raise fail(f"unknown colour '{colour}'; expected one of {', '.join(known)} (from colours.classes)",
                        "map", "offices", i, *(("colour",) if isinstance(office, Office) else ()))
         colours.append(colour)
-        labels.append(label if label is not None else str(i))
+        labels.append(str(label) if label is not None and not isinstance(label, bool) else str(i))
     if len(set(labels)) != len(labels):
         dup = next(label for label in labels if labels.count(label) > 1)
         raise fail(f"office label '{dup}' is used twice; labels must be unique", "map", "offices")
 
+    given_labels = {lab for i, lab in enumerate(labels) if lab != str(i)}
+
     def office_index(ref: int | str, *field: Any) -> int:
         if isinstance(ref, bool):
             raise fail("expected an office index or label", *field)
+        if isinstance(ref, int) and str(ref) in given_labels:
+            return labels.index(str(ref))  # a number that is an office's label means that office
         if isinstance(ref, int):
             if not 0 <= ref < len(colours):
                 raise fail(f"office {ref} is not on the map; expected an index 0..{len(colours) - 1} or a label", *field)

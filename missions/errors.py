@@ -43,6 +43,7 @@ class MissionError(MissionRunnerError, ValueError):
         self.where = where
         self.field = field
         self.detail = message
+        self.also: list[MissionError] = []  # further problems in the same file (mission check lists them all)
         prefix = f"{where}: " if where else ""
         at = f"{field}: " if field else ""
         super().__init__(f"{prefix}{at}{message}")

@@ -53,15 +53,49 @@ def load_mission_text(
     try:
         spec = Mission.model_validate(data)
     except pydantic.ValidationError as exc:
-        raise _first_error(exc, data, positions) from None
+        raise _all_errors(exc, data, positions) from None
     return resolve(spec, positions, base_path or Path(file), calibration_required=calibration_required)
 
 
 # --------------------------------------------------------------- error mapping
 
 
-def _first_error(exc: pydantic.ValidationError, data: Any, positions: PositionIndex) -> MissionError:
-    errors = exc.errors(include_url=False)
+def _all_errors(exc: pydantic.ValidationError, data: Any, positions: PositionIndex) -> MissionError:
+    """The first problem, carrying every other one in ``also`` (one per place in the file)."""
+    groups: dict[tuple[Any, ...], list[Any]] = {}
+    for error in exc.errors(include_url=False):
+        groups.setdefault(_place_in_file(_data_path(error["loc"], data), data), []).append(error)
+    mapped = [_first_error(errors, data, positions) for errors in groups.values()]
+    mapped.sort(key=lambda e: _position(e.where))
+    first = mapped[0]
+    first.also = mapped[1:]
+    return first
+
+
+def _place_in_file(path: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
+    """The part of ``path`` (at most two deep) that is really in the file: one problem per place."""
+    out: list[Any] = []
+    node = data
+    for part in path[:2]:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        elif out:
+            break  # a union member's tag or a missing key: the place is its parent ...
+        out.append(part)  # ... unless it is a misspelt top-level key itself
+    return tuple(out)
+
+
+def _position(where: str) -> tuple[int, int]:
+    parts = where.rsplit(":", 2)
+    try:
+        return int(parts[-2]), int(parts[-1])
+    except (IndexError, ValueError):
+        return (0, 0)
+
+
+def _first_error(errors: list[Any], data: Any, positions: PositionIndex) -> MissionError:
     # Prefer the most specific problem: unknown keys and missing fields before union noise.
     order = {"extra_forbidden": 0, "missing": 1}
     error = sorted(errors, key=lambda e: order.get(e["type"], 2))[0]

@@ -37,16 +37,23 @@ class RunResult:
     simulated: bool
     mission_name: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    labels: tuple[str, ...] = ()  # each office's label (its index when the map gives none)
 
     @property
     def exit_code(self) -> int:
         return {"completed": 0, "failed": 1, "interrupted": 130}[self.outcome]
 
+    def label(self, office: int | None) -> str | None:
+        if office is None:
+            return None
+        return self.labels[office] if 0 <= office < len(self.labels) else str(office)
+
     def summary(self) -> dict[str, Any]:
         s = self.state
         deliveries = []
         for d in s.deliveries:
-            item: dict[str, Any] = {"office": d.office, "confidence": round(d.confidence, 4), "time_s": round(d.time, 3)}
+            item: dict[str, Any] = {"office": d.office, "label": self.label(d.office),
+                                    "confidence": round(d.confidence, 4), "time_s": round(d.time, 3)}
             if self.simulated:
                 item["true_office"] = d.true_office
             deliveries.append(item)
@@ -56,6 +63,7 @@ class RunResult:
             "reason": self.reason,
             "targets": list(s.targets),
             "delivered": s.delivered_offices,
+            "delivered_labels": [self.label(o) for o in s.delivered_offices],
             "deliveries": deliveries,
             "offices_visited": len(s.updates),
             "readings": [u.reading for u in s.updates],
@@ -69,7 +77,8 @@ class RunResult:
             out["offices_to_localize"] = offices_to_localize(s)
             out["true_offices"] = [u.true_office for u in s.updates]
         if s.tasks_ordered or any(task.kind == "return" for task in s.tasks):
-            out["tasks"] = [task_summary(task, self.simulated) for task in s.tasks if task.kind != "return"]
+            out["tasks"] = [{**task_summary(task, self.simulated), "at_label": self.label(task.office)}
+                            for task in s.tasks if task.kind != "return"]
         if s.colour_fit is not None:
             out["calibration_fit"] = s.colour_fit.summary()  # when readings stopped fitting the calibration
         out.update(self.extra)
@@ -159,11 +168,13 @@ def run_mission(
     sim_time = hal.now() - t0
     last = list(hal.last_command) if hal.last_command is not None else None
     truth = hal.ground_truth()
-    finish = {"stopped_at_office": int(state.filter.estimate().office)}
+    believed = int(state.filter.estimate().office)
+    finish: dict[str, Any] = {"stopped_at_office": believed, "stopped_at_label": mission.labels[believed]}
     if truth is not None:
         finish["stopped_at_true_office"] = truth.office_under_camera
     return RunResult(outcome, reason, state, sim_time, time.monotonic() - wall0, ticks,
-                     truth is not None, mission.spec.name, extra={"last_command": last, "finish": finish})
+                     truth is not None, mission.spec.name, extra={"last_command": last, "finish": finish},
+                     labels=mission.labels)
 
 
 def _setup(root: Any, hal: Backend, state: MissionState) -> None:

@@ -37,7 +37,8 @@ class Strict(BaseModel):
 
 class Office(Strict):
     colour: str = Field(description="Colour name of the office patch (a key of `colours.classes`).")
-    label: str | None = Field(None, description="Optional label, e.g. the office number on the door.")
+    label: str | int | None = Field(
+        None, description="Optional label, e.g. the office number on the door (an unquoted number is that label).")
 
 
 class MapSpec(Strict):
@@ -65,10 +66,6 @@ class RunLogSpec(Strict):
         320, description="Logged frames are scaled to this width, pixels (aspect ratio kept; never enlarged)."
     )
     jpeg_quality: Annotated[int, Field(ge=10, le=100)] = Field(80, description="JPEG quality of logged frames.")
-    frame_format: Literal["jpeg", "png"] = Field(
-        "jpeg", description="'png': lossless frames (larger); with frame_width at the camera's width and frames_hz at "
-        "the tick rate, `--replay-from frames` then reproduces the run exactly (JPEG: readings may move a tick)."
-    )
     frame_format: Literal["jpeg", "png"] = Field(
         "jpeg", description="'png': lossless frames (larger); with frame_width at the camera's width and frames_hz at "
         "the tick rate, `--replay-from frames` then reproduces the run exactly (JPEG: readings may move a tick)."

@@ -47,7 +47,7 @@ def test_the_shipped_task_mission_does_its_tasks_in_order_and_stops_at_office_0(
     times = [t["time_s"] for t in s["tasks"]]
     assert times == sorted(times)  # 7 first, 4 on the next lap, then 9
     assert s["delivered"] == [4] and s["false_deliveries"] == []  # a pick-up is not a delivery
-    assert s["finish"] == {"stopped_at_office": 0, "stopped_at_true_office": 0}
+    assert s["finish"] == {"stopped_at_office": 0, "stopped_at_label": "0", "stopped_at_true_office": 0}
     assert hal.command_log[-1][1:] == (0.0, 0.0)
 
 
@@ -151,3 +151,16 @@ def test_a_queued_task_remembers_where_the_robot_believed_and_truly_was() -> Non
     rig.state.queue_delivery(DeliveryRecord(7, 0.95, 12.0, 6, task=0, kind="pickup"))
     task = rig.state.tasks[0]
     assert (task.state, task.believed_office, task.true_office, task.attempts) == ("running", 7, 6, 1)
+
+
+def test_labels_stand_beside_indices_and_an_unquoted_number_is_a_label(tmp_path: Path) -> None:
+    data = yaml.safe_load(LAB.read_text())
+    data["map"]["offices"] = [{"colour": c, "label": 101 + i} for i, c in enumerate(data["map"]["offices"])]
+    data.pop("targets")
+    data["tasks"] = [{"at": 105, "do": "deliver"}]  # the number on the door of office 4
+    data["map"]["start_before"] = 101
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    _, s, _ = run(path, max_time_s=200.0)
+    assert s["delivered"] == [4] and s["delivered_labels"] == ["105"] and s["deliveries"][0]["label"] == "105"
+    assert s["tasks"][0]["at"] == 4 and s["tasks"][0]["at_label"] == "105"

@@ -17,6 +17,7 @@ from typing import Any, NoReturn, Sequence
 from behaviours.state import MissionState
 from hal.base import Backend
 from hal.errors import one_line
+from localization.map_limits import readings_to_localize_at_best
 from missions.backends import open_backend
 from missions.commands.status_line import StatusLine
 from missions.errors import (
@@ -84,6 +85,14 @@ class Progress:
             return f"delivering to office {labels[data['office']]} (confidence {data['confidence']:.2f}){true_text}"
         if kind == "delivery_finished":
             return f"delivered to office {labels[data['office']]}"
+        if kind == "task_started":
+            return (f"{data.get('task_kind')} at office {labels[data['office']]} (task {data['task'] + 1}, "
+                    f"confidence {data['confidence']:.2f}){true_text}")
+        if kind == "task_finished":
+            what = "stopped" if data.get("task_kind") == "return" else f"{data.get('task_kind')} done"
+            return f"{what} at office {labels[data['office']]}"
+        if kind == "task_state" and data.get("state") in ("retriable", "failed"):
+            return f"task {data['task'] + 1} {data['state']} (attempt {data.get('attempt')})"
         if kind == "guard_triggered":
             return "camera frames stale: robot stopped"
         if kind == "guard_cleared":
@@ -243,7 +252,7 @@ def _report(result: RunResult, as_json: bool) -> None:
     summary = result.summary()
     if as_json:
         print(json.dumps(summary))
-    delivered = ", ".join(str(o) for o in summary["delivered"]) or "none"
+    delivered = ", ".join(summary["delivered_labels"]) or "none"
     print(f"{result.outcome}: {result.reason}; delivered to {delivered} "
           f"in {result.sim_time_s:.1f} s ({result.ticks} ticks, {result.wall_time_s:.1f} s wall)", file=sys.stderr)
 
@@ -404,16 +413,39 @@ def _doctor(file: str, port: str | None, camera: str | None) -> int:
 
 
 def _check(files: list[str]) -> int:
+    """mission check: everything run-mission would refuse (the file, its tree, its simulated world, the
+    backend's capabilities), every error of a file on its own line; and what the map allows."""
     status = 0
     for file in files:
         try:
-            m = load_mission(file)
+            m = check_mission(file)
         except HANDLED as exc:
-            print(f"mission: error: {exc}", file=sys.stderr)
+            for problem in [exc, *getattr(exc, "also", [])]:
+                print(f"mission: error: {problem}", file=sys.stderr)
             status = max(status, exc.exit_code)
             continue
-        print(f"{file}: ok ({m.n_offices} offices, targets {', '.join(m.labels[t] for t in m.targets)})")
+        best = readings_to_localize_at_best(m.colours)
+        if best is None:
+            print(f"mission: warning: {file}: map.offices: the colour sequence repeats under rotation, so no number "
+                  "of readings tells its offices apart: the robot can never localize (give the map a colour order "
+                  "that does not repeat)", file=sys.stderr)
+        what = (f"targets {', '.join(m.labels[t] for t in m.targets)}" if not m.tasks_ordered
+                else f"{len(m.tasks)} tasks")
+        limit = "never localizes" if best is None else f"localizes after {best} reading{'s' if best > 1 else ''} at best"
+        print(f"{file}: ok ({m.n_offices} offices, {what}; {limit})")
     return status
+
+
+def check_mission(file: str) -> LoadedMission:
+    """Load ``file`` and build what a run builds from it: the tree, and the simulated world."""
+    from missions.backends import sim_world
+    from missions.compiler import compile_mission
+
+    mission = load_mission(file)
+    compile_mission(mission)
+    if mission.spec.sim is not None:
+        sim_world(mission)
+    return mission
 
 
 def _show(file: str, view: str | None = None) -> int:
