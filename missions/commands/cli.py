@@ -497,4 +497,6 @@ def _schema(out: str | None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(run_mission_main())
+    from mission_runner.entry import run_mission  # what the run-mission script runs: interrupts, broken pipes
+
+    sys.exit(run_mission())
