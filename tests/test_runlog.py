@@ -169,6 +169,7 @@ def test_logs_go_to_a_runs_folder_by_default_and_no_log_writes_none(tmp_path: Pa
                                                                    capsys: pytest.CaptureFixture[str]) -> None:
     mission = str(ROOT / "missions" / "lab.yaml")
     monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MISSION_RUNNER_LOG_DIR")  # the test session sets it (tests/conftest.py): the default here
     assert run_mission_main([mission, "--sim", "--max-time", "1"]) == 1  # --max-time ends the run as failed
     logs = list((tmp_path / "runs").glob("*_lab_sim_seed1.mcap"))
     assert len(logs) == 1 and f"run log: runs/{logs[0].name}" in capsys.readouterr().err

@@ -28,7 +28,7 @@ from hal.real.capture import Capture
 if TYPE_CHECKING:
     from hal.backends import BuildRequest
 from hal.config import Reconnect, RobotSpec
-from hal.errors import BackendError, CommunicationError
+from hal.errors import BackendError, CameraError, CommunicationError
 from hal.real.dynamixel.link import DynamixelLink
 from hal.real.watchdog import CommandWatchdog
 
@@ -123,7 +123,11 @@ class RealRobot(Backend):
             return
         self._closed = False
         try:
-            self.camera.start()
+            try:
+                self.camera.start()
+            except CameraError as exc:
+                exc.also = [*getattr(exc, "also", []), *port_problems(self.link)]  # every problem found, not the first
+                raise
             self._connect()
             self._started = True
             self.watchdog.kick(False)
@@ -272,6 +276,24 @@ def open_capture(request: "BuildRequest") -> Capture:
     from hal.real.capture import resolve_source
 
     cam = request.robot.camera
-    source = request.camera if request.camera is not None else resolve_source(cam.source, request.base_dir)
-    return Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s, loop=cam.loop,
-                   sensor_mode=cam.sensor_mode)
+    try:
+        source = request.camera if request.camera is not None else resolve_source(cam.source, request.base_dir)
+        return Capture(source, width=cam.width, height=cam.height, fps=cam.fps, timeout_s=cam.timeout_s, loop=cam.loop,
+                       sensor_mode=cam.sensor_mode)
+    except CameraError as exc:  # say whether the drive's port is there too: every problem found, not the first
+        exc.also = [*getattr(exc, "also", []), *port_problems(robot_link(request.robot, request.port or request.robot.port))]
+        raise
+
+
+def port_problems(link: DynamixelLink) -> list[BackendError]:
+    """Does the serial port open at all? (No device traffic: nothing moves.) The problem, or none."""
+    try:
+        link.open()
+    except BackendError as exc:
+        return [exc]
+    finally:
+        try:
+            link.close()
+        except Exception:
+            pass
+    return []

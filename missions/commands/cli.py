@@ -221,10 +221,15 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
                 result.extra["log"] = str(run_log.path)
                 run_log.close(result.summary())
     except (CameraError, CommunicationError, DeviceError) as exc:  # from a real robot's devices
-        print(f"run-mission: error: {exc}{_no_robot_hint(mission, backend)}", file=sys.stderr)
+        problems = [exc, *getattr(exc, "also", [])]  # every problem found (a bad port and no camera)
+        for i, problem in enumerate(problems):
+            hint = _no_robot_hint(mission, backend) if i == len(problems) - 1 else ""
+            print(f"run-mission: error: {problem}{hint}", file=sys.stderr)
+        _print_log_path(run_log)
         return exc.exit_code
     except HANDLED as exc:
         print(f"run-mission: error: {exc}", file=sys.stderr)
+        _print_log_path(run_log)
         return exc.exit_code
     except (KeyboardInterrupt, Interrupted):
         print("run-mission: interrupted", file=sys.stderr)
@@ -238,6 +243,12 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     if run_log is not None and not args.quiet:
         print(f"run log: {run_log.path} (figures: mission report {run_log.path})", file=sys.stderr)
     return result.exit_code
+
+
+def _print_log_path(run_log: Any) -> None:
+    """A run that failed once its log was open (a robot that did not start) still has a log: say where."""
+    if run_log is not None:
+        print(f"run log: {run_log.path}", file=sys.stderr)
 
 
 def _no_robot_hint(mission: LoadedMission, backend: Backend | None) -> str:

@@ -20,6 +20,8 @@ def new_log_path(target: str | Path, mission_file: str | Path, backend: str, see
     target = Path(target)
     if target.suffix == SUFFIX:
         return target
+    if target.exists() and not target.is_dir():
+        raise RunLogError(f"{target}: not a folder; the run log goes into a folder, or give a file name ending in {SUFFIX}")
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(mission_file).stem) or "mission"
     name = f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{stem}_{backend}" + (f"_seed{seed}" if seed is not None else "")
     candidate = target / f"{name}{SUFFIX}"
