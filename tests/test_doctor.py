@@ -132,4 +132,7 @@ def test_motor_firmware_older_than_v38_is_a_problem_with_a_fix(capsys, frames, t
 
 def test_a_simulator_mission_has_no_hardware_to_check(capsys, tmp_path):
     code, lines = doctor(capsys, str(mission_with_robot(tmp_path, backend="sim")))
-    assert code == 0 and "robot.backend is 'sim'" in line(lines, "skip", "robot")
+    # issue 14 item 8: never "ready" when nothing was checked
+    assert code == 2 and "robot.backend is 'sim': there is no robot to check" in line(lines, "skip", "robot")
+    assert lines[-1] == "nothing checked: there is no robot to check (not ready for a robot run)"
+    assert not any(text.startswith("ready") for text in lines)

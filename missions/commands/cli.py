@@ -343,7 +343,8 @@ def _parser_tools() -> argparse.ArgumentParser:
     report.add_argument("--out", metavar="DIR", help="where to write them (default: beside the log, RUN-report/)")
     schema = sub.add_parser("schema", help="print the JSON Schema of mission files (editor completion and checks)")
     schema.add_argument("--out", metavar="FILE", help="write it to FILE instead of stdout")
-    doctor = sub.add_parser("doctor", help="check the robot's hardware before a run (exit 0 if ready, 1 if not)")
+    doctor = sub.add_parser("doctor", help="check the robot's hardware before a run (exit 0 if ready, 1 if not, "
+                            "2 if there is nothing to check: robot.backend sim)")
     doctor.add_argument("file", help="the mission to run (its robot section names the devices)")
     doctor.add_argument("--port", metavar="DEV", help="serial port (overrides robot.port)")
     doctor.add_argument("--camera", metavar="SRC", help="camera source (overrides robot.camera.source)")

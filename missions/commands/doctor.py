@@ -34,8 +34,14 @@ class DoctorReport:
         return [f for f in self.findings if f.status == FAIL]
 
     @property
+    def checked(self) -> bool:
+        """Whether anything was checked at all (a simulator mission has no robot to check)."""
+        return any(f.status != SKIP for f in self.findings)
+
+    @property
     def exit_code(self) -> int:
-        return 1 if self.problems else 0
+        """0 ready, 1 problems to fix, 2 nothing checked (never 'ready' for a robot nobody looked at)."""
+        return 1 if self.problems else 0 if self.checked else 2
 
     def add(self, status: str, check: str, detail: str, fix: str = "") -> bool:
         self.findings.append(Finding(status, check, detail, fix))
@@ -49,6 +55,9 @@ class DoctorReport:
             if f.fix:
                 lines.append(f"  {'':<5} {'':<{width}}  fix: {f.fix}")
         n = len(self.problems)
+        if not self.checked:
+            lines.append("nothing checked: there is no robot to check (not ready for a robot run)")
+            return "\n".join(lines)
         lines.append("ready: every check passed" if not n else
                      f"{n} problem{'s' if n > 1 else ''} to fix before a run")
         return "\n".join(lines)
@@ -61,7 +70,7 @@ def run_doctor(mission: LoadedMission, *, port: str | None = None, camera: int |
     entry = backend_entry(mission)
     diagnose = entry.diagnoser()
     if diagnose is None:
-        report.add(SKIP, "robot", f"robot.backend is '{robot.backend}': no hardware to check",
+        report.add(SKIP, "robot", f"robot.backend is '{robot.backend}': there is no robot to check",
                    "set robot.backend to turtlebot or dynamixel in the mission")
         return report
     diagnose(report, robot, report.port, camera if camera is not None else robot.camera.source)
