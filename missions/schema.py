@@ -25,6 +25,7 @@ from behaviours.config import (
 )
 from hal.config import RobotSpec
 from hal.sim.config import SimSpec
+from hal.sim.randomize import declared_camera, randomized_spec
 from localization.config import Localization
 from perception.config import ColourSpec, Perception
 
@@ -176,7 +177,11 @@ class Mission(Strict):
     def _one_camera(self) -> "Mission":
         """The simulator renders the robot's camera: ``robot.camera``'s optics and mount fill ``sim.camera``
         (a mission file may not set them there: missions/checks.py says where they moved)."""
-        camera = self.sim.camera.resolved(self.robot.camera)
-        if camera is self.sim.camera:
+        robot, sim = self.robot, self.sim
+        if sim.randomize is not None:  # a random lab: drawn once here, its lens preset and tilt declared
+            sim = randomized_spec(sim)  # (hal/sim/randomize.py)
+            robot = robot.model_copy(update={"camera": declared_camera(sim.randomize, robot.camera)})
+        camera = sim.camera.resolved(robot.camera)
+        if camera is sim.camera and robot is self.robot and sim is self.sim:
             return self
-        return self.model_copy(update={"sim": self.sim.model_copy(update={"camera": camera})})
+        return self.model_copy(update={"robot": robot, "sim": sim.model_copy(update={"camera": camera})})

@@ -31,6 +31,7 @@ from hal.sim.lighting import (
     motion_kernel,
     vignette_map,
 )
+from hal.sim.randomize import exposure_gain, randomized_spec
 from hal.sim.world import World
 
 _EPS = 1e-9
@@ -174,6 +175,8 @@ class SimBackend(Backend):
     """A TurtleBot3 Waffle Pi on a simulated floor; time passes only in :meth:`advance`."""
 
     def __init__(self, world: World, spec: SimSpec, *, seed: int = 0, realtime: bool = False) -> None:
+        if spec.randomize is not None:  # a random lab (the same spec again if already drawn)
+            spec = randomized_spec(spec)
         self._faults = FaultInjector(spec, world, seed=int(seed))  # stains and tape gaps repaint a copy
         world = self._faults.world
         self.world = world
@@ -184,6 +187,8 @@ class SimBackend(Backend):
         lens = spec.camera.resolved()  # a mission's is robot.camera's (missions/schema.py)
         self.camera = PinholeCamera.from_spec(lens)
         self.lighting = LightingSchedule(spec.lighting)
+        # a random lab's auto-exposure wanders on top of the light (hal/sim/randomize.py)
+        self._exposure = exposure_gain(spec.randomize) if spec.randomize and spec.randomize.exposure_drift > 0 else None
         self._renderer = FloorRenderer(world, self.camera, _floor_rgb(world, spec))
         # scene 0 is the world; scene i + 1 the world without missed patch i (sim.faults.missed_patches)
         self._scenes = [self._renderer] + [FloorRenderer(w, self.camera, _floor_rgb(w, spec))
@@ -314,6 +319,8 @@ class SimBackend(Backend):
 
     def _render(self, cap: _Capture) -> np.ndarray:
         light = self.lighting.light(cap.stamp)
+        if self._exposure is not None:
+            light = light.scaled(gain=self._exposure(cap.stamp))
         if cap.faults.light != NEUTRAL:  # a sudden lighting step (sim.faults.lighting_steps) on top
             light = light.scaled(cast=cap.faults.light)
         return self._scenes[cap.faults.scene].render(cap.pose, light, self._noise, cap.index)

@@ -229,6 +229,63 @@ class SimFaults(Strict):
     line_gaps: list[LineGap] = Field([], description="Stretches where the tape is missing.")
 
 
+Range = Annotated[list[float], Field(min_length=2, max_length=2, description="[low, high], drawn uniformly")]
+
+
+class RandomTexture(Strict):
+    """Floor texture a random lab paints over its floor image (hal/sim/randomize.py)."""
+
+    speckle: Range = Field([0.0, 5.0], description="Per-floor-pixel grain, grey levels (sigma).")
+    seam_spacing_m: Range = Field([0.3, 1.0], description="Tile or sheet seams: a grid this many metres apart.")
+    seam_darkness: Range = Field([0.0, 20.0], description="Grey levels a seam (3 mm wide) is darker than the floor.")
+    scuffs: Range = Field([0.0, 12.0], description="How many scuff marks (dark streaks 1-3 cm wide, 5-30 cm long).")
+    scuff_darkness: Range = Field([3.0, 12.0], description="Grey levels a scuff is darker than the floor.")
+    glare_spots: Range = Field([0.0, 4.0], description="How many glare spots (soft bright discs, radius 5-15 cm).")
+    glare_brightness: Range = Field([5.0, 25.0], description="Grey levels a glare spot's centre is brighter.")
+
+
+class MountTolerance(Strict):
+    """How far the camera's true mount is from the one declared in robot.camera (uniform, plus or minus)."""
+
+    x_m: NonNegative = Field(0.005, description="Ahead of the axle, metres.")
+    z_m: NonNegative = Field(0.005, description="Height, metres.")
+    pitch_deg: NonNegative = Field(2.0, description="Tilt, degrees.")
+    hfov_deg: NonNegative = Field(1.0, description="Field of view, degrees (lens and scaling tolerance).")
+
+
+class Randomize(Strict):
+    """A random lab drawn from this envelope by ``seed`` (hal/sim/randomize.py documents every draw).
+
+    It replaces the palette (floor, tape and every patch colour), the tape width, the patch size,
+    the lens noise and vignetting; it declares a lens preset and tilt for robot.camera and renders
+    the true camera within the mount tolerance of it; it adds exposure drift and paints floor
+    texture. The same seed always draws the same lab."""
+
+    seed: Annotated[int, Field(ge=0)] = Field(description="Which lab: the same seed draws the same lab.")
+    floor_grey: Range = Field([140.0, 200.0], description="The floor's mean grey level.")
+    floor_tint: Range = Field([0.0, 14.0], description="The floor's colourfulness (RGB units of chroma): 0 = grey.")
+    floor_hue_deg: Range = Field([20.0, 70.0], description="The floor tint's hue (20-70: beige to warm grey).")
+    tape_width_m: Range = Field([0.015, 0.05], description="Tape width.")
+    tape_darkness: Range = Field([70.0, 150.0], description="Grey levels the tape is darker than the floor (at least to 30).")
+    patch_distance: Range = Field([10.0, 60.0], description="RGB distance of each patch colour from the floor.")
+    patch_lightness: Range = Field([-30.0, 30.0], description="Grey levels a patch is brighter (+) or darker (-) than the floor.")
+    patch_chroma: Range = Field([8.0, 45.0], description="A patch's colourfulness relative to the floor (RGB units).")
+    hue_shift_deg: Annotated[float, Field(ge=0.0, le=180.0)] = Field(
+        30.0, description="A patch's hue moves up to this far from its name's hue (white balance).")
+    min_patch_separation: NonNegative = Field(18.0, description="Least RGB distance between two patch colours.")
+    patch_length_m: Range = Field([0.3, 0.5], description="Generated worlds: patch size along the tape.")
+    patch_width_m: Range = Field([0.4, 0.6], description="Generated worlds: patch size across the tape.")
+    lens_presets: list[Literal["picam-v2", "course-sim"]] = Field(
+        ["picam-v2", "course-sim"], min_length=1, description="robot.camera.preset, drawn from these.")
+    pitch_deg: Range = Field([60.0, 90.0], description="robot.camera.mount.pitch_deg (declared), drawn in this range.")
+    mount_tolerance: MountTolerance = Field(MountTolerance(), description="True camera minus the declared one.")
+    exposure_drift: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
+        0.1, description="Auto-exposure wander: brightness moves up to this share either way, over 20-120 s.")
+    vignetting: Range = Field([0.0, 0.3], description="sim.camera.vignetting.")
+    noise_sigma: Range = Field([2.0, 4.0], description="sim.noise_sigma.")
+    texture: RandomTexture = Field(RandomTexture(), description="Floor texture.")
+
+
 class SimSpec(Strict):
     world: WorldSpec = Field(GeneratedWorld(), description="The simulated floor.")
     palette: dict[str, RGB] = Field(
@@ -241,3 +298,7 @@ class SimSpec(Strict):
     camera: SimCamera = Field(SimCamera(), description="Simulated lens effects (the camera itself: robot.camera).")
     drive: SimDrive = Field(SimDrive(), description="Drive limits and imperfections.")
     faults: SimFaults = Field(SimFaults(), description="Injected faults.")
+    randomize: Randomize | None = Field(
+        None, description="Draw a random lab from an envelope (palette, tape, patches, camera, light, texture); "
+        "see hal/sim/randomize.py: the world builder and the backend draw it, a mission's robot.camera declares "
+        "its lens).")

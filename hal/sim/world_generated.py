@@ -94,6 +94,21 @@ def patch_rect_mask(
     return (np.abs(dx * c + dy * s) <= along / 2) & (np.abs(-dx * s + dy * c) <= across / 2)
 
 
+def _min_gap(loop: RoundedLoop, count: int, length: float) -> float:
+    centres = place_on_straights(loop, count, length)
+    if len(centres) < 2:
+        return loop.total
+    ahead = np.mod(np.roll(centres, -1) - centres, loop.total)
+    return float((np.where(ahead > 0, ahead, loop.total) - length).min())
+
+
+def fitting_patch_length(loop: RoundedLoop, count: int, length: float) -> float:
+    """``length``, or the longest patch (in 1 cm steps, at least 5 cm) that leaves MIN_GAP_M between them."""
+    while length > 0.06 and _min_gap(loop, count, length) < MIN_GAP_M:
+        length -= 0.01
+    return length
+
+
 def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: str = "") -> World:
     """Paint the loop and patches; path[0] is the start pose, so arc length grows from it."""
     g = sim.world
@@ -107,6 +122,8 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
         )
     loop = RoundedLoop(g.width_m, g.height_m, g.corner_radius_m)
     n = len(offices)
+    if sim.randomize is not None:  # a random lab's patch length is cut to what fits this loop
+        g = g.model_copy(update={"patch_length_m": fitting_patch_length(loop, n, g.patch_length_m)})
     centres = place_on_straights(loop, n, g.patch_length_m)
     if len(centres) == 0:
         gaps = np.array([0.0])
@@ -140,10 +157,18 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
     floor[:] = palette["floor"]
     floor[loop.distance(gx, gy) <= g.line_width_m / 2] = palette["line"]
     label = np.full((h_px, w_px), -1, np.int16)
+    # Each patch is tested only over the pixels of its bounding square (plus 2 pixels): the same
+    # arithmetic per pixel as over the whole grid, at ~1/100 of the cost (0.5 s per world before).
+    reach = math.hypot(g.patch_length_m, g.patch_width_m) / 2 + 2 * res
     for i, colour in enumerate(offices):
-        mask = patch_rect_mask(gx, gy, centre_xy[i], float(centre_heading[i]), g.patch_length_m, g.patch_width_m)
-        floor[mask] = palette[colour]
-        label[mask] = i
+        cx_, cy_ = centre_xy[i]
+        c0, c1 = np.searchsorted(px, [cx_ - reach, cx_ + reach])
+        r0, r1 = np.searchsorted(-py, [-(cy_ + reach), -(cy_ - reach)])
+        win = (slice(r0, r1), slice(c0, c1))
+        mask = patch_rect_mask(gx[win], gy[win], centre_xy[i], float(centre_heading[i]),
+                               g.patch_length_m, g.patch_width_m)
+        floor[win][mask] = palette[colour]
+        label[win][mask] = i
 
     patches = [
         Patch(i, colour, float(np.mod(centres[i] - s0, loop.total)), (float(centre_xy[i, 0]), float(centre_xy[i, 1])))

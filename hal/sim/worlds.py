@@ -11,6 +11,7 @@ import pathlib
 from hal.errors import ConfigError
 from hal.sim.config import GazeboWorld, GeneratedWorld, SimSpec
 from hal.sim.gazebo_model import gazebo_world
+from hal.sim.randomize import paint_texture, randomized_spec
 from hal.sim.world import World
 from hal.sim.world_generated import generated_world
 from hal.sim.world_image import image_world
@@ -41,9 +42,15 @@ def build_world(
             where=mission_file,
             field="map.start_before",
         )
+    if sim.randomize is not None:  # a random lab (the same spec again if already drawn)
+        sim = randomized_spec(sim)
     check_palette(offices, sim.palette, mission_file)
     if isinstance(sim.world, GeneratedWorld):
-        return generated_world(offices, start_before, sim, where=mission_file)
-    if isinstance(sim.world, GazeboWorld):
-        return gazebo_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
-    return image_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
+        world = generated_world(offices, start_before, sim, where=mission_file)
+    elif isinstance(sim.world, GazeboWorld):
+        world = gazebo_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
+    else:
+        world = image_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
+    if sim.randomize is not None:  # a random lab's floor texture: speckle, seams, scuffs, glare spots
+        world.floor = paint_texture(world.floor, world.metres_per_px, sim.randomize)
+    return world

@@ -1,0 +1,213 @@
+"""Random labs: one calibration lap each, then a run; the report's method side by side.
+
+    python benchmarks/random_labs.py                       # labs 1-100 and the 20 held-out labs, 2 workers
+    python benchmarks/random_labs.py --labs 1-10 --held-out 0 --workers 2
+
+Each lab is ``sim.randomize: {seed: LAB}`` (hal/sim/randomize.py: floor grey to beige, tape
+15-50 mm, pale patches brighter or darker than the floor with shifted hues, patch sizes, either
+lens preset at 60-90 degrees within mount tolerances, exposure drift, floor texture) over
+missions/lab_calibrated.yaml. For each lab: a simulated calibration lap (``mission calibrate``'s
+drive_lap, fit and save, into a temporary folder), then one run of the calibrated mission, and one
+run of the same mission with the report's Table 1 thresholds and Table 4 model
+(missions/seed.yaml) on the same lab. A lab whose lap fails counts as a failed run.
+
+Two sets of labs: the tuning labs (``--labs``, default 1-100) and the held-out labs
+(``--held-out`` of them, seeds from HELD_OUT_FIRST), never looked at while tuning perception;
+they are reported apart. Results go to benchmarks/results/random_labs.json; the markdown table
+printed at the end is the one in README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+MISSION = "missions/lab_calibrated.yaml"
+#: Held-out lab seeds start here (never used while tuning).
+HELD_OUT_FIRST = 900001
+#: Runs that do not finish end here (simulated seconds): the lab round takes about 75 s.
+MAX_TIME_S = 200.0
+#: The calibration lap's backend seed is the lab's plus this (the run's is the lab's).
+LAP_SEED_OFFSET = 5000
+
+
+def labs_from(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            out.extend(range(int(a), int(b) + 1))
+        elif part:
+            out.append(int(part))
+    return out
+
+
+def mission_text(lab: int, colours: str, calibration: Path | None) -> str:
+    data = yaml.safe_load((ROOT / MISSION).read_text())
+    data["sim"]["randomize"] = {"seed": lab}
+    if colours == "calibrated":
+        data["colours"] = {**data["colours"], "file": str(calibration)}
+    else:  # the report's Table 1 thresholds and Table 4 model
+        seed = yaml.safe_load((ROOT / "missions/seed.yaml").read_text())
+        data["colours"] = seed["colours"]
+        data["localization"]["measurement_model"] = seed["localization"]["measurement_model"]
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def run_summary(result: Any) -> dict[str, Any]:
+    s = result.summary()
+    keep = ["outcome", "reason", "delivered", "false_deliveries", "missed_targets", "offices_to_localize",
+            "readings", "true_offices", "sim_time_s", "wall_time_s"]
+    return {k: s.get(k) for k in keep}
+
+
+def one_lab(lab: int) -> dict[str, Any]:
+    """Calibration lap, calibrated run and the report's method on lab ``lab`` (an error is a failed lab)."""
+    try:
+        return _one_lab(lab)
+    except Exception as e:  # noqa: BLE001 - reported per lab, the other labs go on
+        failed = {"outcome": "error", "reason": f"{type(e).__name__}: {e}", "delivered": [], "false_deliveries": [],
+                  "missed_targets": [], "offices_to_localize": None}
+        return {"lab": lab, "drawn": {}, "lap": {"ok": False, "reason": failed["reason"]}, "report": failed}
+
+
+def _one_lab(lab: int) -> dict[str, Any]:
+    from hal.sim.randomize import describe
+    from missions.backends import open_backend
+    from missions.commands import calibrate as cal
+    from missions.compiler import compile_mission
+    from missions.errors import CalibrationError
+    from missions.loader import load_mission_text
+    from missions.runner import run_mission
+
+    started = time.monotonic()
+    out: dict[str, Any] = {"lab": lab}
+    with tempfile.TemporaryDirectory(prefix=f"random_lab_{lab}_") as tmp:
+        cal_file = Path(tmp) / "calibration.yaml"
+        text = mission_text(lab, "calibrated", cal_file)
+        mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION, calibration_required=False)
+        out["drawn"] = describe(mission.spec.sim, mission.spec.robot.camera)
+        try:
+            frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=lab + LAP_SEED_OFFSET))
+            result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": f"random lab {lab}",
+                                                                 "seed": lab + LAP_SEED_OFFSET, "lighting": "random"},
+                              cal_file)
+            out["lap"] = {"ok": True, "lap_s": round(lap.sim_time_s, 1),
+                          "labels_match_truth": result.calibration.accuracy.get("labels_match_truth")}
+        except CalibrationError as e:
+            out["lap"] = {"ok": False, "reason": str(e)}
+        if out["lap"]["ok"]:
+            mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION)
+            out["calibrated"] = run_summary(run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=lab),
+                                                        max_time_s=MAX_TIME_S))
+    report = load_mission_text(mission_text(lab, "thresholds", None), f"random lab {lab} (report)",
+                               base_path=ROOT / MISSION)
+    out["report"] = run_summary(run_mission(compile_mission(report), open_backend(report, name="sim", seed=lab),
+                                            max_time_s=MAX_TIME_S))
+    out["wall_s"] = round(time.monotonic() - started, 1)
+    return out
+
+
+def exact(run: dict[str, Any] | None) -> bool:
+    return bool(run) and run["outcome"] == "completed" and not run["false_deliveries"] and not run["missed_targets"]
+
+
+def summarise(labs: list[dict[str, Any]], method: str) -> dict[str, Any]:
+    runs = [lab.get(method) for lab in labs]
+    loc = [r["offices_to_localize"] for r in runs if r and r["offices_to_localize"] is not None]
+    out = {
+        "labs": len(labs),
+        "exact": sum(exact(r) for r in runs),
+        "false_deliveries": sum(len(r["false_deliveries"]) for r in runs if r),
+        "runs_with_false": sum(bool(r and r["false_deliveries"]) for r in runs),
+        "localized_runs": len(loc),
+        "median_offices_to_localize": statistics.median(loc) if loc else None,
+    }
+    if method == "calibrated":
+        out["laps_failed"] = sum(not lab["lap"]["ok"] for lab in labs)
+    return out
+
+
+def failures(labs: list[dict[str, Any]]) -> list[str]:
+    lines = []
+    for lab in labs:
+        if not lab["lap"]["ok"]:
+            lines.append(f"lab {lab['lab']}: lap: {lab['lap']['reason']}  {lab['drawn']}")
+        elif not exact(lab["calibrated"]):
+            r = lab["calibrated"]
+            lines.append(f"lab {lab['lab']}: run {r['outcome']} ({r['reason']}), delivered {r['delivered']}, "
+                         f"false {r['false_deliveries']}  {lab['drawn']}")
+    return lines
+
+
+def table(results: dict[str, Any]) -> str:
+    lines = ["| labs | calibration laps that failed | calibrated: exactly the targets | false deliveries (runs) "
+             "| median offices to localize | report's method: exactly the targets | false deliveries (runs) "
+             "| median offices to localize |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, entry in results["sets"].items():
+        c, t = entry["calibrated"], entry["report"]
+        n = c["labs"]
+        lines.append(f"| {name} ({n}) | {c['laps_failed']} | {c['exact']}/{n} ({100 * c['exact'] / max(n, 1):.0f}%) "
+                     f"| {c['false_deliveries']} ({c['runs_with_false']}) | {c['median_offices_to_localize']} "
+                     f"| {t['exact']}/{n} | {t['false_deliveries']} ({t['runs_with_false']}) "
+                     f"| {t['median_offices_to_localize']} |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--labs", default="1-100", help="tuning lab seeds, e.g. 1-100 or 3,7,9")
+    p.add_argument("--held-out", type=int, default=20, help=f"how many held-out labs (seeds {HELD_OUT_FIRST}...)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "random_labs.json"))
+    args = p.parse_args()
+    sets = {"tuning": labs_from(args.labs), "held out": list(range(HELD_OUT_FIRST, HELD_OUT_FIRST + args.held_out))}
+    sets = {k: v for k, v in sets.items() if v}
+    started = time.monotonic()
+    done: dict[int, dict[str, Any]] = {}
+    every = [lab for labs in sets.values() for lab in labs]
+    with multiprocessing.get_context("spawn").Pool(max(1, args.workers)) as pool:
+        for k, lab in enumerate(pool.imap_unordered(one_lab, every), 1):
+            done[lab["lab"]] = lab
+            c = lab.get("calibrated")
+            verdict = "lap failed" if not lab["lap"]["ok"] else "exact" if exact(c) else f"run {c['delivered']}"
+            print(f"[{k}/{len(every)} {time.monotonic() - started:.0f} s] lab {lab['lab']}: {verdict}; "
+                  f"report {'exact' if exact(lab['report']) else lab['report']['delivered']}", file=sys.stderr)
+    results: dict[str, Any] = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": f"{platform.machine()} {platform.processor() or ''}, {multiprocessing.cpu_count()} cores".strip(),
+        "python": platform.python_version(), "mission": MISSION, "max_time_s": MAX_TIME_S,
+        "command": "python benchmarks/random_labs.py " + " ".join(sys.argv[1:]), "sets": {},
+    }
+    for name, labs in sets.items():
+        entries = [done[lab] for lab in labs]
+        results["sets"][name] = {"seeds": [labs[0], labs[-1]], "calibrated": summarise(entries, "calibrated"),
+                                 "report": summarise(entries, "report"), "failures": failures(entries),
+                                 "labs": entries}
+    results["wall_s"] = round(time.monotonic() - started, 1)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=1))
+    for name, entry in results["sets"].items():
+        for line in entry["failures"]:
+            print(f"{name}: {line}", file=sys.stderr)
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
