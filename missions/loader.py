@@ -51,7 +51,9 @@ def load_mission_text(
         )
     check_counts(data, positions.where)  # before validation walks them
     try:
-        spec = Mission.model_validate(data)
+        # strict: no coercion (true is not office 1, "20" is not 20): the loader accepts what the JSON
+        # Schema of `mission schema` accepts, one source of truth (tests/test_schema_export.py)
+        spec = Mission.model_validate(data, strict=True)
     except pydantic.ValidationError as exc:
         raise _all_errors(exc, data, positions) from None
     return resolve(spec, positions, base_path or Path(file), calibration_required=calibration_required)
@@ -63,13 +65,25 @@ def load_mission_text(
 def _all_errors(exc: pydantic.ValidationError, data: Any, positions: PositionIndex) -> MissionError:
     """The first problem, carrying every other one in ``also`` (one per place in the file)."""
     groups: dict[tuple[Any, ...], list[Any]] = {}
-    for error in exc.errors(include_url=False):
+    for error in _without_typo_echoes(exc.errors(include_url=False)):
         groups.setdefault(_place_in_file(_data_path(error["loc"], data), data), []).append(error)
     mapped = [_first_error(errors, data, positions) for errors in groups.values()]
     mapped.sort(key=lambda e: _position(e.where))
     first = mapped[0]
     first.also = mapped[1:]
     return first
+
+
+def _without_typo_echoes(errors: list[Any]) -> list[Any]:
+    """A misspelt key (`cruise_sped`) also leaves its field missing: that is one mistake, said once, at the typo."""
+    typos = set()
+    for error in errors:
+        if error["type"] == "extra_forbidden" and error["loc"]:
+            parent = tuple(error["loc"][:-1])
+            close = difflib.get_close_matches(str(error["loc"][-1]), _allowed_fields(parent), n=1)
+            if close:
+                typos.add((*parent, close[0]))
+    return [e for e in errors if not (e["type"] == "missing" and tuple(e["loc"]) in typos)]
 
 
 def _place_in_file(path: tuple[Any, ...], data: Any) -> tuple[Any, ...]:

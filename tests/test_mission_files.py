@@ -125,4 +125,5 @@ def test_without_sim_the_real_robot_is_used_never_the_simulator(tmp_path: Path) 
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert proc.returncode == 1
     assert "robot.backend" in proc.stderr and "--sim" in proc.stderr and "Traceback" not in proc.stderr
-    assert proc.stderr.count("\n") == 1
+    # no camera and no port here: both are said (issue 14 item 7), one line each
+    assert proc.stderr.count("\n") == 2 and "cannot open serial port" in proc.stderr

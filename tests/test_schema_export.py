@@ -81,3 +81,49 @@ def test_mission_schema_prints_it_or_writes_it(tmp_path: Path, capsys: pytest.Ca
     out = tmp_path / "mission.schema.json"
     assert mission_main(["schema", "--out", str(out)]) == 0
     assert json.loads(out.read_text()) == printed
+
+
+def _leaves(node: Any, path: tuple = ()):
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _leaves(value, (*path, key))
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _leaves(value, (*path, i))
+    else:
+        yield path, node
+
+
+def _loads(text: str) -> bool:
+    try:
+        load_mission_text(text, "mission.yaml", base_path=ROOT / "missions" / "lab.yaml")
+    except MissionError:
+        return False
+    return True
+
+
+def test_targets_true_is_refused_by_the_loader_as_by_the_schema(validator: jsonschema.Draft202012Validator) -> None:
+    """Issue 14 item 8: `targets: [true]` was office 1 for `mission check` and an error for the schema."""
+    text = LAB.replace("targets: [4, 6, 8]", "targets: [true]")
+    assert text != LAB and list(validator.iter_errors(yaml.safe_load(text)))
+    with pytest.raises(MissionError, match=r"mission\.yaml:\d+:\d+: targets\.0: "):
+        load_mission_text(text, "mission.yaml", base_path=ROOT / "missions" / "lab.yaml")
+
+
+def test_the_loader_and_the_schema_agree_on_every_value_of_the_wrong_type(validator) -> None:
+    """One source of truth: each scalar of lab.yaml replaced by `true` and by its number quoted as a string
+    (what YAML gives for `"20"`): the loader accepts the file exactly when the JSON Schema does."""
+    lab = yaml.safe_load(LAB)
+    disagree = []
+    for path, value in _leaves(lab):
+        wrong = [1] if isinstance(value, bool) else [True, *([str(value)] if isinstance(value, (int, float)) else [])]
+        for new in wrong:
+            data = yaml.safe_load(LAB)
+            node = data
+            for key in path[:-1]:
+                node = node[key]
+            node[path[-1]] = new
+            by_schema = not list(validator.iter_errors(data))
+            if by_schema != _loads(yaml.safe_dump(data, sort_keys=False)):
+                disagree.append((".".join(map(str, path)), new, "schema accepts" if by_schema else "loader accepts"))
+    assert disagree == []
