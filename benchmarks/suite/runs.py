@@ -13,6 +13,7 @@ import numpy as np
 
 from benchmarks.suite.variants import VARIANTS, load, world_for
 from missions.backends import open_backend
+from missions.commands.sweep import run_one
 from missions.compiler import compile_mission
 from missions.runner import run_mission
 
@@ -25,26 +26,24 @@ def _count(result: Any, kind: str) -> int:
 
 
 def mission_runs(variant: str, start: int, seeds: list[int], overrides: dict[str, Any] | None = None) -> list[dict]:
-    """The mission as shipped, from ``start``, once per seed (one world build for all of them)."""
+    """The mission as shipped, from ``start``, once per seed (one world build for all of them).
+
+    Each run is `mission sweep`'s (missions/commands/sweep.py run_one): the same run, the same summary.
+    """
     v = VARIANTS[variant]
     mission = load(v, start, overrides)
-    compiled = compile_mission(mission)
     world = world_for(mission)
     out = []
     for seed in seeds:
-        hal = open_backend(mission, name="sim", seed=seed, world=world)
-        result = run_mission(compiled, hal)
-        s = result.summary()
+        s = run_one(mission, seed, world=world)
         out.append({
             "variant": variant, "start": start, "seed": seed, "outcome": s["outcome"], "reason": s["reason"],
             "delivered": s["delivered"], "true_offices": [d["true_office"] for d in s["deliveries"]],
             "false_deliveries": len(s["false_deliveries"]), "missed_targets": len(s["missed_targets"]),
-            "exact": s["outcome"] == "completed" and not s["false_deliveries"] and not s["missed_targets"],
-            "offices_to_localize": s["offices_to_localize"], "readings": len(s["readings"]),
-            "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
-            "relocalizations": _count(result, "relocalize"), "searches": _count(result, "search_started"),
-            "stopped_at_end": hal.command_log[-1][1:] == (0.0, 0.0),
-            "within_limits": all(abs(a) <= hal.max_linear and abs(b) <= hal.max_angular for _, a, b in hal.command_log),
+            "exact": s["exact"], "offices_to_localize": s["offices_to_localize"], "readings": len(s["readings"]),
+            "sim_time_s": s["sim_time_s"], "wall_time_s": s["wall_time_s"],
+            "relocalizations": s["relocalizations"], "searches": s["searches"],
+            "stopped_at_end": s["stopped_at_end"], "within_limits": s["within_limits"],
         })
     return out
 

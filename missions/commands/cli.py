@@ -358,6 +358,9 @@ def _parser_tools() -> argparse.ArgumentParser:
                            "of images) instead of driving one")
     calibrate.add_argument("--out", metavar="FILE",
                            help="where to write it (default: the file colours.file names, else calibration/NAME.yaml)")
+    from missions.commands.sweep import add_parser as add_sweep
+
+    add_sweep(sub, _positive)
     return p
 
 
@@ -376,6 +379,10 @@ def mission_main(argv: Sequence[str] | None = None) -> int:
             return _doctor(args.file, args.port, args.camera)
         if args.command == "calibrate":
             return _calibrate(args.file, args.sim, args.seed, args.recording, args.out)
+        if args.command == "sweep":
+            from missions.commands.sweep import sweep_main
+
+            return sweep_main(args)
     except HANDLED as exc:
         print(f"mission: error: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -1,0 +1,80 @@
+"""How `mission sweep` scales with workers: the same runs with 1, 2, ... workers, in one run.
+
+    python benchmarks/sweep_scaling.py                       # lab.yaml, seeds 1-8, 1 and 2 workers
+    python benchmarks/sweep_scaling.py --workers 1,2,4 --ray local   # also on a local Ray instance
+    python benchmarks/sweep_scaling.py --ray auto --ray-workers 16   # on a running Ray cluster
+
+Each sweep is the `mission sweep` command itself, in a fresh process, timed from outside; the
+rows of every sweep are checked to be the same runs (wall times aside). Results go to
+benchmarks/results/sweep_scaling.json, and one line to paste into README's benchmark section.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION_BIN = Path(sys.executable).with_name("mission")
+
+
+def sweep(mission: str, seeds: str, extra: list[str], out: Path) -> float:
+    cmd = [str(MISSION_BIN), "sweep", mission, "--seeds", seeds, "--quiet", "--out", str(out), *extra]
+    t0 = time.monotonic()
+    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return time.monotonic() - t0
+
+
+def same_runs(a: Path, b: Path) -> bool:
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+    return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--mission", default="missions/lab.yaml")
+    p.add_argument("--seeds", default="1-8")
+    p.add_argument("--workers", default="1,2", help="worker counts for the process pool (default 1,2)")
+    p.add_argument("--ray", metavar="ADDRESS", help="also run the sweep on Ray at ADDRESS (local: start one here)")
+    p.add_argument("--ray-workers", type=int, default=None, help="with --ray local: its CPUs (default: every core)")
+    args = p.parse_args()
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        outs = []
+        configs = [(f"{n} worker{'s' * (n > 1)}", ["--workers", str(n)]) for n in map(int, args.workers.split(","))]
+        if args.ray:
+            ray_extra = ["--ray", args.ray] + (["--workers", str(args.ray_workers)] if args.ray_workers else [])
+            configs.append((f"Ray {args.ray}" + (f", {args.ray_workers} CPUs" if args.ray_workers else ""), ray_extra))
+        for label, extra in configs:
+            out = Path(tmp) / f"{len(outs)}.json"
+            wall = sweep(args.mission, args.seeds, extra, out)
+            outs.append(out)
+            results.append({"label": label, "args": extra, "wall_s": round(wall, 2),
+                            "same_runs_as_first": same_runs(outs[0], out)})
+            print(f"{label}: {wall:.1f} s", file=sys.stderr, flush=True)
+    base = results[0]["wall_s"]
+    for r in results:
+        r["speed_up"] = round(base / r["wall_s"], 2)
+    report = {
+        "date": time.strftime("%Y-%m-%d"), "mission": args.mission, "seeds": args.seeds,
+        "cores": os.cpu_count(), "load_average_at_start": os.getloadavg()[0], "python": platform.python_version(),
+        "sweeps": results,
+    }
+    path = ROOT / "benchmarks" / "results" / "sweep_scaling.json"
+    path.write_text(json.dumps(report, indent=1) + "\n")
+    line = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x)" for r in results)
+    print(f"`mission sweep {args.mission} --seeds {args.seeds}` timed from outside: {line}; "
+          f"same runs in every sweep: {all(r['same_runs_as_first'] for r in results)}")
+    print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
