@@ -2,7 +2,8 @@
 
     python benchmarks/sweep_scaling.py                       # lab.yaml, seeds 1-8, 1 and 2 workers
     python benchmarks/sweep_scaling.py --workers 1,2,4 --ray local   # also on a local Ray instance
-    python benchmarks/sweep_scaling.py --ray auto --ray-workers 16   # on a running Ray cluster
+    python benchmarks/sweep_scaling.py --ray auto                    # on a running Ray cluster
+    python benchmarks/sweep_scaling.py --one-by-one                  # also the runs as separate run-mission calls
 
 Each sweep is the `mission sweep` command itself, in a fresh process, timed from outside; the
 rows of every sweep are checked to be the same runs (wall times aside). Results go to
@@ -32,6 +33,17 @@ def sweep(mission: str, seeds: str, extra: list[str], out: Path) -> float:
     return time.monotonic() - t0
 
 
+def one_by_one(mission: str, seeds: str) -> float:
+    """The same runs one after another, each its own `run-mission --sim --seed N --no-log` process."""
+    from missions.commands.sweep import parse_seeds
+
+    t0 = time.monotonic()
+    for seed in parse_seeds(seeds):
+        subprocess.run([str(MISSION_BIN.with_name("run-mission")), mission, "--sim", "--seed", str(seed), "--no-log",
+                        "--quiet"], check=False, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return time.monotonic() - t0
+
+
 def same_runs(a: Path, b: Path) -> bool:
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
     return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
@@ -44,8 +56,16 @@ def main() -> int:
     p.add_argument("--workers", default="1,2", help="worker counts for the process pool (default 1,2)")
     p.add_argument("--ray", metavar="ADDRESS", help="also run the sweep on Ray at ADDRESS (local: start one here)")
     p.add_argument("--ray-workers", type=int, default=None, help="with --ray local: its CPUs (default: every core)")
+    p.add_argument("--one-by-one", action="store_true",
+                   help="first time the runs as one run-mission process each, one after another")
     args = p.parse_args()
     results = []
+    load = os.getloadavg()[0]
+    if args.one_by_one:
+        wall = one_by_one(args.mission, args.seeds)
+        results.append({"label": "run-mission one by one", "args": [], "wall_s": round(wall, 2),
+                        "same_runs_as_first_sweep": None})
+        print(f"run-mission one by one: {wall:.1f} s", file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         outs = []
         configs = [(f"{n} worker{'s' * (n > 1)}", ["--workers", str(n)]) for n in map(int, args.workers.split(","))]
@@ -57,21 +77,22 @@ def main() -> int:
             wall = sweep(args.mission, args.seeds, extra, out)
             outs.append(out)
             results.append({"label": label, "args": extra, "wall_s": round(wall, 2),
-                            "same_runs_as_first": same_runs(outs[0], out)})
+                            "same_runs_as_first_sweep": same_runs(outs[0], out)})
             print(f"{label}: {wall:.1f} s", file=sys.stderr, flush=True)
-    base = results[0]["wall_s"]
+    base = results[0]["wall_s"]  # the first: one by one, or the first worker count
     for r in results:
         r["speed_up"] = round(base / r["wall_s"], 2)
     report = {
         "date": time.strftime("%Y-%m-%d"), "mission": args.mission, "seeds": args.seeds,
-        "cores": os.cpu_count(), "load_average_at_start": os.getloadavg()[0], "python": platform.python_version(),
+        "cores": os.cpu_count(), "load_average_at_start": load, "load_average_at_end": os.getloadavg()[0], "python": platform.python_version(),
         "sweeps": results,
     }
     path = ROOT / "benchmarks" / "results" / "sweep_scaling.json"
     path.write_text(json.dumps(report, indent=1) + "\n")
     line = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x)" for r in results)
     print(f"`mission sweep {args.mission} --seeds {args.seeds}` timed from outside: {line}; "
-          f"same runs in every sweep: {all(r['same_runs_as_first'] for r in results)}")
+          f"same runs in every sweep: {all(r['same_runs_as_first_sweep'] is not False for r in results)}; "
+          f"load average {load:.1f} at the start, {report['load_average_at_end']:.1f} at the end")
     print(f"wrote {path}", file=sys.stderr)
     return 0
 

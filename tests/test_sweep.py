@@ -82,13 +82,13 @@ def test_the_grid_is_every_combination_each_one_loaded() -> None:
     (["--set", "line_following.cruise_speed=0.2,-1"],
      "--set line_following.cruise_speed=-1: line_following.cruise_speed: Input should be greater than 0"),
     (["--set", "line_following.cruise_speed"], "--set line_following.cruise_speed: expected key.path=value"),
-    (["--set", "line_following.cruise_speed=[1,2"], "--set line_following.cruise_speed=[1,2: the value '[1,2' "
-     "is not YAML"),
+    (["--set", "line_following.cruise_speed=[1,2"], ("--set line_following.cruise_speed=[1,2: the value '[1,2' "
+     "is not YAML")),
     (["--lighting", "sunny,dusk"], "--lighting dusk: sim.lighting.preset: Input should be 'neutral'"),
     (["--starts", "0,15"], "--starts 15: map.start_before: office 15 is not on the map"),
     (["--starts", "all", "--set", "map.start_before=1"], "--starts and --set map.start_before set the same"),
-    (["--set", "sim.world.corner_radius_m=2"], "--set sim.world.corner_radius_m=2: sim.world.corner_radius_m: "
-     "expected corner_radius_m <= 1.5"),
+    (["--set", "sim.world.corner_radius_m=2"], ("--set sim.world.corner_radius_m=2: sim.world.corner_radius_m: "
+     "expected corner_radius_m <= 1.5")),
     (["--workers", "0"], "--workers 0: expected 1 or more"),
 ])
 def test_bad_options_are_located_errors_naming_the_option(capsys: pytest.CaptureFixture[str], args: list[str],
@@ -152,7 +152,7 @@ def test_one_run_per_mission_error_stops_nothing_else(monkeypatch: pytest.Monkey
     """An unexpected exception in one run is that run's error row; the others still run."""
     real = sw.run_one
 
-    def flaky(mission, seed, **kw):  # noqa: ANN001, ANN003, ANN202
+    def flaky(mission, seed, **kw):
         if seed == 2:
             raise RuntimeError("boom")
         return real(mission, seed, **kw)
@@ -197,7 +197,7 @@ def test_ray_missing_says_which_extra(monkeypatch: pytest.MonkeyPatch, capsys: p
 
     real_import = builtins.__import__
 
-    def no_ray(name, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def no_ray(name, *args, **kwargs):
         if name == "ray":
             raise ImportError("no ray")
         return real_import(name, *args, **kwargs)

@@ -505,26 +505,41 @@ class SweepMissionError(MissionError):
     """A grid point's mission that only the simulator refused (its world): located at its options."""
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: the rows of the runs that had finished (``rows``)."""
+
+    def __init__(self, rows: list[dict[str, Any]]) -> None:
+        super().__init__(f"{len(rows)} runs done")
+        self.rows = rows
+
+
 def run_sweep(sweep: Sweep, *, workers: int = 1, ray_address: str | None = None,
               progress: ProgressBar | None = None) -> list[dict[str, Any]]:
     """Every run of the sweep; one row each: the swept values, then the run summary's fields."""
     tasks = sweep.tasks()
+    finished: dict[int, dict[str, Any]] = {}
 
     def seen(result: dict[str, Any]) -> None:
         if "mission_error" in result:
             combo = sweep.combinations[result["index"] // len(sweep.seeds)]
             where = " ".join(combo.arguments) or sweep.file
             raise SweepMissionError(result["mission_error"], where=where)
+        if result["row"].get("outcome") != "interrupted":  # a worker that got the Ctrl-C too
+            finished[result["index"]] = result
         if progress is not None:
             progress.step()
 
-    results = execute(tasks, workers=workers, ray_address=ray_address, on_result=seen)
-    rows = []
-    for r in results:
-        row = sweep.swept(r["index"])  # the swept values first, and they win over a summary field of the same name
-        row.update({k: v for k, v in r["row"].items() if k not in row})
-        rows.append(row)
-    return rows
+    try:
+        results = execute(tasks, workers=workers, ray_address=ray_address, on_result=seen)
+    except KeyboardInterrupt:
+        raise SweepInterrupted([_row(sweep, finished[i]) for i in sorted(finished)]) from None
+    return [_row(sweep, r) for r in results]
+
+
+def _row(sweep: Sweep, result: dict[str, Any]) -> dict[str, Any]:
+    row = sweep.swept(result["index"])  # the swept values first, and they win over a summary field of the same name
+    row.update({k: v for k, v in result["row"].items() if k not in row})
+    return row
 
 # ---------------------------------------------------------------- outputs
 
@@ -681,6 +696,13 @@ def sweep_main(args: Any) -> int:
     t0 = time.monotonic()
     try:
         rows = run_sweep(sweep, workers=workers, ray_address=args.ray, progress=progress)
+    except SweepInterrupted as stop:
+        progress.close()
+        if args.out and stop.rows:
+            write_rows(stop.rows, args.out)
+        kept = f"; the {len(stop.rows)} finished are in {args.out}" if args.out and stop.rows else ""
+        print(f"mission: sweep interrupted after {len(stop.rows)} of {total} runs{kept}", file=sys.stderr)
+        return 130
     finally:
         progress.close()
     wall = time.monotonic() - t0
