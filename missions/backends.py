@@ -8,7 +8,7 @@ guard needs an IMU, an odometry turn needs odometry), and turns the backend's
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 from hal.backends import (
     BackendEntry,
@@ -49,6 +49,8 @@ def open_backend(mission: LoadedMission, *, name: str | None = None, seed: int =
     """Construct (not start) the backend ``name`` for ``mission``; nothing falls back to the simulator."""
     entry = backend_entry(mission, name)
     check_capabilities(mission, entry)
+    if entry.name == "sim" and mission.spec.sim is None:
+        raise_no_sim(mission)
     request = BuildRequest(robot=mission.spec.robot, base_dir=mission.base_dir, sim=mission.spec.sim,
                            offices=mission.colours, start_before=mission.start_before, seed=seed, realtime=realtime,
                            port=port, camera=camera, world=world)
@@ -58,8 +60,16 @@ def open_backend(mission: LoadedMission, *, name: str | None = None, seed: int =
         raise located(exc, mission) from None
 
 
+def raise_no_sim(mission: LoadedMission) -> NoReturn:
+    """--sim (or the simulator by name) on a mission for the robot only: a clear error, exit 2."""
+    raise MissionError("this mission has no sim: section (it is for the robot only), so it cannot run on the "
+                       "simulator; add a sim: section with the world, or leave out --sim", where=str(mission.path))
+
+
 def sim_world(mission: LoadedMission) -> Any:
     """The simulated world the mission describes (drawn once; pass it to ``open_backend(world=...)``)."""
+    if mission.spec.sim is None:
+        raise_no_sim(mission)
     from hal.sim.worlds import (
         build_world,  # the simulator's own helper; only the sim needs a world
     )

@@ -107,10 +107,14 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     _check_measurement_model(spec, set(colours), known, fail)
     _check_one_camera(positions, fail)
     _check_bands(spec, fail)
-    _check_palette(spec, set(colours), fail)
-    _check_world_size(spec, fail)
-    check_floor_image(spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
-    _check_faults(spec, len(colours), fail)
+    if spec.sim is not None:
+        _check_palette(spec, set(colours), fail)
+        _check_world_size(spec, fail)
+        check_floor_image(spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
+        _check_faults(spec, len(colours), fail)
+    elif spec.robot.backend == "sim":
+        raise fail("the simulator needs the mission's sim: section (the simulated world), which is missing; "
+                   "add one, or name a real robot", "robot", "backend")
     return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec,
                          tasks, spec.tasks is not None, finish_office)
 
@@ -238,7 +242,7 @@ def _check_bands(spec: Mission, fail: Any) -> None:
         if not top < bottom:
             raise fail(f"expected top < bottom, got [{top}, {bottom}]", "perception", field, "band", "rows")
     sp = spec.line_following.setpoint_px
-    width = spec.sim.camera.width
+    width = (spec.sim.camera if spec.sim is not None else spec.robot.camera).width
     if sp >= width:
         raise fail(f"setpoint {sp} is outside the {width}-pixel-wide image", "line_following", "setpoint_px")
 

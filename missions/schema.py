@@ -171,13 +171,17 @@ class Mission(Strict):
         None, description="The behaviour tree, if not the one the mission's sections make: a BehaviorTree.CPP v4 "
         "XML file (relative to the mission; `mission show --xml` writes one, Groot2 edits it) or a node "
         "({Type: {name, children | child, settings}}) composing registered node types (see missions/trees.py).")
-    sim: SimSpec = Field(description="The simulated world (used with --sim or robot.backend: sim).")
+    sim: SimSpec | None = Field(
+        None, description="The simulated world (used with --sim or robot.backend: sim). A mission only for the robot "
+        "may leave it out; it then cannot run on the simulator.")
 
     @model_validator(mode="after")
     def _one_camera(self) -> "Mission":
         """The simulator renders the robot's camera: ``robot.camera``'s optics and mount fill ``sim.camera``
         (a mission file may not set them there: missions/checks.py says where they moved)."""
         robot, sim = self.robot, self.sim
+        if sim is None:  # a mission for the robot only: the camera is robot.camera alone
+            return self
         if sim.randomize is not None:  # a random lab: drawn once here, its lens preset and tilt declared
             sim = randomized_spec(sim)  # (hal/sim/randomize.py)
             robot = robot.model_copy(update={"camera": declared_camera(sim.randomize, robot.camera)})

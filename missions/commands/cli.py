@@ -255,8 +255,9 @@ def _no_robot_hint(mission: LoadedMission, backend: Backend | None) -> str:
     """When the robot never came up: say that this mission drives a real one, and how not to."""
     if backend is not None and getattr(backend, "ran", False):
         return ""
+    how_not = "; add --sim to run on the simulator" if mission.spec.sim is not None else ""  # robot-only: no sim:
     return (f" ({mission.where('robot', 'backend')}: robot.backend is '{mission.spec.robot.backend}', "
-            "a real robot; add --sim to run on the simulator)")
+            f"a real robot{how_not})")
 
 
 def _report(result: RunResult, as_json: bool) -> None:

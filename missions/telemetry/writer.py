@@ -116,7 +116,7 @@ class RunLog:
             yaml_text = mission.path.read_text(encoding="utf-8")
         except OSError:
             yaml_text = ""
-        camera = mission.spec.sim.camera if backend == "sim" else mission.spec.robot.camera
+        camera = mission.spec.sim.camera if backend == "sim" and mission.spec.sim is not None else mission.spec.robot.camera
         self._put(ch.RUN_START, 0.0, {
             "t": 0.0, "mission": mission.spec.name, "mission_file": str(mission.path), "mission_path": str(mission.path.resolve()),
             "mission_yaml": yaml_text,
