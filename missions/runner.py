@@ -122,8 +122,10 @@ def run_mission(
     max_time_s: float | None = None,
     state: MissionState | None = None,
     on_tick: Callable[[MissionState, float], None] | None = None,
+    max_time_reason: str | None = None,
 ) -> RunResult:
-    """Run to the end. ``max_time_s`` bounds the run on the HAL clock."""
+    """Run to the end. ``max_time_s`` bounds the run on the HAL clock (``max_time_reason``: what the summary
+    says when it ends the run; default: the --max-time option)."""
     mission = compiled.mission
     state = state or compiled.new_state()
     period = 1.0 / mission.spec.runner.tick_hz
@@ -158,7 +160,7 @@ def run_mission(
                     outcome, reason = "completed", state.finished
                 break
             if max_time_s is not None and hal.now() - t0 >= max_time_s:
-                outcome, reason = "failed", f"--max-time of {max_time_s:g} s reached"
+                outcome, reason = "failed", max_time_reason or f"--max-time of {max_time_s:g} s reached"
                 break
             hal.advance(period)
     except (KeyboardInterrupt, Interrupted):

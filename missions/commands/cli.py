@@ -180,6 +180,20 @@ def _raise_interrupted(signum: int, frame: Any) -> None:
 #: Where run logs go without --log (tests set it to a temporary folder: never the user's ./runs).
 LOG_DIR_ENV = "MISSION_RUNNER_LOG_DIR"
 
+#: The simulator's time limit (simulated seconds) for a mission with no stop_when.time_s run without
+#: --max-time: a map that can never localize would otherwise run for ever (issue 14 item 9).
+SIM_DEFAULT_MAX_TIME_S = 20 * 60.0
+
+
+def _time_limit(args: argparse.Namespace, mission: LoadedMission) -> tuple[float | None, str | None]:
+    """The run's --max-time, or the simulator's default limit and the reason the summary gives for it."""
+    simulated = args.sim or mission.spec.robot.backend == "sim"
+    if args.max_time is not None or not simulated or mission.spec.stop_when.time_s is not None:
+        return args.max_time, None
+    limit = SIM_DEFAULT_MAX_TIME_S
+    return limit, (f"the simulator's default time limit of {limit:g} simulated s reached (the mission has no "
+                   "stop_when.time_s; set one, or give --max-time)")
+
 
 def run_mission_main(argv: Sequence[str] | None = None) -> int:
     parser = _parser_run()
@@ -212,11 +226,15 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         live_server = _start_live(args, mission)
         run_log = _open_run_log(args, mission, compiled, backend, argv, live_server)
         with run_log if run_log is not None else contextlib.nullcontext():
+            max_time, max_time_reason = _time_limit(args, mission)
             try:
-                result = run_mission(compiled, backend, max_time_s=args.max_time,
+                result = run_mission(compiled, backend, max_time_s=max_time, max_time_reason=max_time_reason,
                                      on_tick=progress if run_log is None else _each_tick(progress, run_log.tick))
             finally:
                 progress.close()
+            if max_time_reason is not None:  # the summary names the limit it ran under
+                result.extra["time_limit_s"] = max_time
+                result.extra["time_limit"] = "simulator default (no stop_when.time_s, no --max-time)"
             if run_log is not None:
                 result.extra["log"] = str(run_log.path)
                 run_log.close(result.summary())
