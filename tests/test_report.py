@@ -68,5 +68,5 @@ def test_report_without_matplotlib_says_which_extra_to_install(tmp_path: Path) -
             "from missions.commands.cli import mission_main; sys.exit(mission_main(sys.argv[1:]))")
     proc = subprocess.run([sys.executable, "-c", code, "report", str(log), "--out", str(tmp_path)],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert proc.returncode == 1
+    assert proc.returncode == 0  # the text summary is whole without it (issue 14 item 4), with a warning why
     assert "pip install 'mission-runner[report]'" in proc.stderr and "Traceback" not in proc.stderr

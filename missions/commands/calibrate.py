@@ -50,6 +50,8 @@ class CalibrateResult:
     data: dict[str, Any]
     referenced: bool  # does the mission already use this file?
     reference: str  # the file as the mission would name it
+    replaced: bool = False  # a file was there and has been overwritten
+    tracked: bool = False  # ... and git tracks it (a shipped calibration: `git checkout` brings it back)
 
 
 # ------------------------------------------------------------------------ the lap
@@ -187,11 +189,26 @@ def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: 
         reference = str(path.resolve().relative_to(mission.base_dir.resolve()))
     except ValueError:
         reference = str(path.resolve())
+    replaced, tracked = path.exists(), git_tracked(path)
     try:
         write_calibration(path, data, mission_file=str(mission.path), reference=reference)
     except OSError as exc:
         raise MissionError(f"cannot write the calibration file ({exc.strerror or exc})", where=str(path)) from None
-    return CalibrateResult(cal, path, data, referenced, reference)
+    return CalibrateResult(cal, path, data, referenced, reference, replaced, tracked)
+
+
+def git_tracked(path: Path) -> bool:
+    """Whether ``path`` is a file git tracks (False without git, outside a repository, or for a new file)."""
+    import subprocess
+
+    if not path.is_file():
+        return False
+    try:
+        proc = subprocess.run(["git", "ls-files", "--error-unmatch", "--", path.name], cwd=path.parent,
+                              capture_output=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return proc.returncode == 0
 
 
 def describe_lighting(lighting: Lighting) -> str:
@@ -224,11 +241,19 @@ def report(result: CalibrateResult) -> list[str]:
     lines.append("  measurement model p(z | x):")
     for name, row in cal.measurement.items():
         lines.append("    " + f"{name:<7} " + "  ".join(f"{z} {p:.3f}" for z, p in row.items()))
-    lines.append(f"wrote {result.path}")
+    lines.append(f"wrote {result.path}" + (replaced_note(result) if result.replaced else ""))
     if not result.referenced:
         lines.append("to use it, set in the mission:  colours: {method: calibrated, file: "
                      f"{result.reference}}}  and  localization.measurement_model: calibration")
     return lines
+
+
+def replaced_note(result: CalibrateResult) -> str:
+    """What overwriting the file meant: said, never silent (a shipped calibration is tracked by git)."""
+    if not result.tracked:
+        return ", replacing the file that was there"
+    return (f", replacing the file that was there, which git tracks: `git diff {result.path}` shows what changed, "
+            f"`git checkout -- {result.path}` puts the committed one back")
 
 
 def _pct(x: float | None) -> str:

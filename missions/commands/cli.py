@@ -435,6 +435,9 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
             source = {"kind": "robot", "mission": file, "backend": mission.spec.robot.backend}
     result = cal.save(mission, cal.fit(mission, frames), source, Path(out) if out else None)
     print("\n".join(cal.report(result)))
+    if result.tracked:  # a shipped file changed: said where it is seen even with stdout elsewhere
+        print(f"mission: warning: {result.path}: rewrote a file git tracks (`git checkout -- {result.path}` restores it)",
+              file=sys.stderr)
     return 0
 
 

@@ -183,6 +183,22 @@ def _activity_spans(log: LoggedRun) -> dict[str, list[tuple[float, float]]]:
     return spans
 
 
+#: The leaf that follows the tape (missions/compiler.py): the line error means something only on its ticks.
+FOLLOWING = "Follow line"
+
+
+def following_line(log: LoggedRun, t: np.ndarray) -> np.ndarray:
+    """For each time in ``t``: was the line follower the active behaviour (not a patch read, crossing, delivery
+    turn or search)? From the tree snapshots, each holding until the next."""
+    snaps = log.messages(ch.SNAPSHOT)
+    if not snaps:
+        return np.ones(len(t), dtype=bool)  # no snapshots logged: nothing to tell the ticks apart by
+    times = np.array([s["t"] for s in snaps], dtype=float)
+    active = np.array([s.get("active") == FOLLOWING for s in snaps], dtype=bool)
+    idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
+    return np.where(idx >= 0, active[np.clip(idx, 0, None)], False)
+
+
 def line_and_commands(log: LoggedRun, plt: Any) -> Any:
     """Line error (pixels), forward and turn commands over time, shaded by activity."""
     start = log.start
@@ -194,15 +210,20 @@ def line_and_commands(log: LoggedRun, plt: Any) -> Any:
     err = log.series(ch.PERCEPTION, "line_error_px")
     found = np.array([p["line_found"] for p in per])
     tc = log.series(ch.CMD, "t")
-    fig, axes = plt.subplots(3, 1, figsize=(10, 6.2), sharex=True)
+    following = following_line(log, t)
+    fig, axes = plt.subplots(3, 1, figsize=(12, 6.2), sharex=True)
     spans = _activity_spans(log)
     for ax in axes:
         for name, colour in _ACTIVITIES:
             for i, (a, b) in enumerate(spans[name]):
                 ax.axvspan(a, b, color=colour, alpha=0.45, lw=0, label=name if (i == 0 and ax is axes[0]) else None)
-    shown = np.where(found, err, np.nan)
-    axes[0].plot(t, shown, lw=0.8, color="#1f4e79", label="line error")
-    lost = ~found
+    # the error the controller steered by: line-following ticks only; a patch read, a crossing or a delivery
+    # turn sees the tape at odd angles (or not at all) and steers by something else, drawn apart in grey
+    axes[0].plot(t, np.where(found & following, err, np.nan), lw=0.8, color="#1f4e79", label="line error (following)")
+    if (found & ~following).any():
+        axes[0].plot(t, np.where(found & ~following, err, np.nan), lw=0.6, color="#9e9e9e", alpha=0.8,
+                     label="line error, other ticks")
+    lost = ~found & following
     if lost.any():
         axes[0].plot(t[lost], np.zeros(lost.sum()), "|", color="#b00020", ms=6, label="line not seen")
     axes[0].axhline(0, color="black", lw=0.5)
@@ -214,7 +235,8 @@ def line_and_commands(log: LoggedRun, plt: Any) -> Any:
     axes[2].set_ylabel("turn (rad/s)")
     axes[2].set_xlabel("time (s)")
     axes[0].set_title(f"{start['mission']}: line error and commands (set-point {start['setpoint_px']:g} px)")
-    axes[0].legend(loc="upper right", fontsize=7, ncol=3, framealpha=0.85)
+    # beside the plots, never over the data
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7, framealpha=0.85)
     fig.tight_layout()
     return fig
 
@@ -304,10 +326,12 @@ def summary_text(log: LoggedRun) -> str:
         lines.append(f"not delivered: {', '.join(missing)}")
     err = log.series(ch.PERCEPTION, "line_error_px")
     found = np.array([p["line_found"] for p in log.messages(ch.PERCEPTION)], dtype=bool)
-    if found.any():
-        e = np.abs(err[found])
-        lines.append(f"line:      |error| median {np.nanmedian(e):.1f} px, 95th percentile {np.nanpercentile(e, 95):.1f} px; "
-                     f"not seen in {100 * (1 - found.mean()):.0f}% of ticks")
+    following = following_line(log, log.series(ch.PERCEPTION, "t"))
+    if (found & following).any():
+        e = np.abs(err[found & following])
+        lines.append(f"line:      |error| median {np.nanmedian(e):.1f} px, 95th percentile {np.nanpercentile(e, 95):.1f} px "
+                     f"while following the line ({100 * following.mean():.0f}% of ticks); not seen in "
+                     f"{100 * (1 - found[following].mean()):.0f}% of those")
     counts = {k: len(log.events(k)) for k in ("line_lost", "guard_triggered", "turn_timeout", "error")}
     notable = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
     lines.append(f"events:    {len(log.events())} logged" + (f"; {notable}" if notable else ""))
