@@ -7,6 +7,7 @@ pydantic), and cross-field checks (:mod:`missions.checks`).
 
 from __future__ import annotations
 
+import copy
 import difflib
 import typing
 from pathlib import Path
@@ -15,7 +16,7 @@ from typing import Any
 import pydantic
 from pydantic import BaseModel
 
-from missions.checks import resolve
+from missions.checks import first_of, resolve
 from missions.errors import MissionError
 from missions.limits import MAX_MISSION_BYTES, check_counts, read_text
 from missions.loaded import LoadedMission
@@ -55,7 +56,8 @@ def load_mission_text(
         # Schema of `mission schema` accepts, one source of truth (tests/test_schema_export.py)
         spec = Mission.model_validate(data, strict=True)
     except pydantic.ValidationError as exc:
-        raise _all_errors(exc, data, positions) from None
+        raise _and_beyond_typos(_all_errors(exc, data, positions), exc, data, positions, base_path or Path(file),
+                                calibration_required) from None
     return resolve(spec, positions, base_path or Path(file), calibration_required=calibration_required)
 
 
@@ -67,11 +69,40 @@ def _all_errors(exc: pydantic.ValidationError, data: Any, positions: PositionInd
     groups: dict[tuple[Any, ...], list[Any]] = {}
     for error in _without_typo_echoes(exc.errors(include_url=False)):
         groups.setdefault(_place_in_file(_data_path(error["loc"], data), data), []).append(error)
-    mapped = [_first_error(errors, data, positions) for errors in groups.values()]
-    mapped.sort(key=lambda e: _position(e.where))
+    order = {"extra_forbidden": 0, "missing": 1}
+    ranked = []
+    for errors in groups.values():
+        rank = min(order.get(e["type"], 2) for e in errors)
+        ranked.append((rank, _first_error(errors, data, positions)))
+    ranked.sort(key=lambda item: (item[0], _position(item[1].where)))
+    mapped = [e for _, e in ranked]
     first = mapped[0]
     first.also = mapped[1:]
     return first
+
+
+def _and_beyond_typos(error: MissionError, exc: pydantic.ValidationError, data: Any, positions: PositionIndex,
+                      path: Path, calibration_required: bool) -> MissionError:
+    """When every schema error is a misspelt key, also the file's other problems: the checks run on the file
+    read as if the keys were spelt as suggested (mission check then lists every mistake at once)."""
+    fixed = copy.deepcopy(data)
+    for e in _without_typo_echoes(exc.errors(include_url=False)):
+        parent, name = tuple(e["loc"][:-1]), str(e["loc"][-1]) if e["loc"] else ""
+        close = difflib.get_close_matches(name, _allowed_fields(parent), n=1) if e["type"] == "extra_forbidden" else []
+        node = fixed
+        for part in _data_path(parent, data):
+            node = node[part] if isinstance(node, (dict, list)) else None
+        if not close or not isinstance(node, dict) or close[0] in node or name not in node:
+            return error  # not only typos: the checks would run on a guess
+        node[close[0]] = node.pop(name)
+    try:
+        spec = Mission.model_validate(fixed, strict=True)
+        resolve(spec, positions, path, calibration_required=calibration_required)
+    except MissionError as later:
+        return first_of([error, later])
+    except Exception:  # noqa: BLE001 - the typo stays the error reported
+        return error
+    return error
 
 
 def _without_typo_echoes(errors: list[Any]) -> list[Any]:

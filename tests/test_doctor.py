@@ -38,6 +38,8 @@ def line(lines: list[str], status: str, check: str) -> str:
 def mission_with_robot(tmp_path: Path, **robot: object) -> Path:
     data = yaml.safe_load(LAB.read_text())
     data["robot"].update(robot)
+    if robot.get("backend") == "dynamixel":
+        data["safety"].pop("lift", None)  # the XM430 pair has no IMU: a lift guard is refused at load
     path = tmp_path / "mission.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

@@ -176,7 +176,8 @@ def lab_on(opencr: OpenCREmulator, **robot: object):
 def test_absurd_gains_in_the_mission_stay_within_the_limits(opencr, videos):
     data = deep_merge(yaml.safe_load(LAB.read_text()), {
         "robot": {"serial_timeout_s": 0.25},
-        "line_following": {"controller": {"kind": "pd", "kp": 50.0, "kd": 5.0, "max_angular": 100.0}}})
+        "line_following": {"error": "px",  # rad/s per pixel: 50 of them is absurd
+                           "controller": {"kind": "pd", "kp": 50.0, "kd": 5.0, "max_angular": 100.0}}})
     mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (test)", base_path=LAB)
     backend = make_backend(mission, force_sim=False, seed=1, realtime=False, port=opencr.path,
                            camera=str(videos["long"]))

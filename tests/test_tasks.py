@@ -164,3 +164,29 @@ def test_labels_stand_beside_indices_and_an_unquoted_number_is_a_label(tmp_path:
     _, s, _ = run(path, max_time_s=200.0)
     assert s["delivered"] == [4] and s["delivered_labels"] == ["105"] and s["deliveries"][0]["label"] == "105"
     assert s["tasks"][0]["at"] == 4 and s["tasks"][0]["at_label"] == "105"
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_value = st.one_of(st.integers(-20, 20), st.floats(-1e3, 1e3, allow_nan=False), st.text(max_size=6), st.booleans(),
+                   st.none(), st.sampled_from(["deliver", "pickup", "signal", "left", "right", "101"]))
+_step = st.dictionaries(st.sampled_from(["turn", "drive", "pause", "spin"]),
+                        st.dictionaries(st.sampled_from(["deg", "m", "s", "x"]), _value, max_size=2), max_size=2)
+_do = st.one_of(_value, st.lists(_step, max_size=3), st.fixed_dictionaries({"wait": st.dictionaries(
+    st.sampled_from(["s", "t"]), _value, max_size=2)}))
+_task = st.dictionaries(st.sampled_from(["at", "do", "side", "optional", "retries", "timeout_s", "on_failure", "oops"]),
+                        st.one_of(_value, _do), max_size=6)
+_finish = st.one_of(st.sampled_from(["stop", "go"]), st.dictionaries(st.sampled_from(["return_to", "laps", "x"]), _value,
+                                                                     max_size=2))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tasks=st.one_of(st.lists(_task, max_size=4), _value), finish=_finish)
+def test_fuzzed_tasks_sections_give_located_errors_never_a_traceback(tmp_path: Path, tasks: object,
+                                                                     finish: object) -> None:
+    path = lab_with(tmp_path, tasks=tasks, finish=finish)
+    try:
+        compile_mission(load_mission(path))
+    except MissionError as exc:
+        assert str(path) in str(exc) and "\n" not in str(exc)

@@ -117,7 +117,7 @@ def test_dot_is_graphviz_text_with_every_node_and_edge() -> None:
 def test_leaf_ports_are_the_leaf_configuration() -> None:
     by_name = {n.name: n.behaviour for n in flatten(tree())}
     turn = {p.name: p.value for p in ports(by_name["Turn to office"])}
-    assert float(turn["offset_rad"]) == pytest.approx(1.5708, abs=1e-4) and turn["rate"] == "1.2"
+    assert float(turn["deg"]) == 90.0 and turn["rate"] == "1.2"  # the node type's settings (behaviours/registry.py)
     assert ports(by_name["New patch?"]) == []
 
 
