@@ -66,7 +66,9 @@ def start_on_the_tape(world, s: float) -> dict:
     return {"x_m": float(a[0]), "y_m": float(a[1]), "heading_deg": math.degrees(math.atan2(b[1] - a[1], b[0] - a[0]))}
 
 
-@pytest.mark.parametrize("before_m, creep_s", [(0.4, 1.5), (0.5, 2.0)])
+# Arrivals that leave the crossing beside the tape (since the floor reading and patch detector changed, an
+# arrival from 0.4 m finds the tape straight after the patch, so it no longer tests the hand-over)
+@pytest.mark.parametrize("before_m, creep_s", [(0.45, 1.8), (0.5, 2.0), (0.55, 2.2)])
 def test_a_patch_on_a_curve_is_crossed_and_the_tape_found_beside_it(sim_rig, before_m: float, creep_s: float) -> None:
     """Office 6 of the floor-image loop lies on a curve (radius ~1.1 m): a straight crossing ends
     beside the tape. The robot arrives straight, as the double-check creep leaves it; the
