@@ -201,3 +201,27 @@ def test_the_localization_limit_is_the_shortest_unique_window() -> None:
     assert readings_to_localize_at_best(list("GOB")) == 1
     assert readings_to_localize_at_best(list("GOGO")) is None
     assert readings_to_localize_at_best(list("GGGO")) == 3
+
+
+def test_mission_check_refuses_a_missing_floor_image_and_a_capability_the_backend_lacks(tmp_path: Path) -> None:
+    data = yaml.safe_load((ROOT / "missions" / "lab_floor.yaml").read_text())
+    data["sim"]["world"]["image"] = "worlds/nowhere.png"
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = mission_cli("check", str(path))
+    assert proc.returncode == 2 and "sim.world.image" in proc.stderr and "nowhere.png" in proc.stderr
+    data = yaml.safe_load(LAB.read_text())
+    data["robot"]["backend"] = "dynamixel"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = mission_cli("check", str(path))
+    assert proc.returncode == 2 and "safety.lift" in proc.stderr and "'dynamixel' backend" in proc.stderr
+
+
+def test_the_readme_tree_and_tasks_examples_load(tmp_path: Path) -> None:
+    readme = (ROOT / "README.md").read_text()
+    tree = yaml.safe_load(re.search(r"### Trees: your own.*?```yaml\n(.*?)```", readme, re.S).group(1))["tree"]
+    root = compile_mission(load_mission(lab_copy(tmp_path, tree=tree))).root
+    assert root.name == "Patrol"
+    tasks = yaml.safe_load(re.search(r"### Tasks: what to do where.*?```yaml\n(.*?)```", readme, re.S).group(1))
+    shipped = yaml.safe_load((ROOT / "missions" / "lab_tasks.yaml").read_text())
+    assert tasks == {"tasks": shipped["tasks"], "finish": shipped["finish"]}
