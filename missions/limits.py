@@ -45,10 +45,12 @@ MAX_FAULTS = 100
 MAX_MISSED_PATCHES = 8
 #: Offsets of ``localization.state_model``.
 MAX_STATE_OFFSETS = 32
-#: Tasks of a mission. Not in the schema yet: the code that adds ``tasks`` checks this one.
-MAX_TASKS = 1000
-#: Nodes of the compiled behaviour tree. Not checked yet: the code that builds trees from tasks uses it.
-MAX_TREE_NODES = 10_000
+#: Tasks of a mission (``tasks:``; each is a branch of the tree).
+MAX_TASKS = 100
+#: Nodes of a tree a mission gives (``tree:``, in YAML or in an XML file): missions/trees.py counts them.
+MAX_TREE_NODES = 2000
+#: Largest BehaviorTree.CPP XML tree file (``mission show --xml missions/lab.yaml`` writes ~12 KB).
+MAX_TREE_FILE_BYTES = 1_000_000
 
 #: Fault lists under ``sim.faults`` (for the per-list limit).
 FAULT_KINDS = ("camera_dropouts", "frozen_frames", "corrupted_frames", "lighting_steps", "missed_patches",

@@ -51,6 +51,7 @@ from behaviours.decorators import HalTimeout
 from behaviours.registry import BuildContext, node_type, node_types
 from behaviours.registry import build as build_node
 from missions.errors import MissionError
+from missions.limits import MAX_TREE_FILE_BYTES, MAX_TREE_NODES
 
 Status = py_trees.common.Status
 
@@ -59,10 +60,6 @@ CONTROLS = {"Sequence": True, "ReactiveSequence": False, "Fallback": True, "Reac
 PARALLEL = "Parallel"
 #: BT.CPP decorators -> their one attribute (and its meaning).
 DECORATORS = {"Inverter": None, "RetryUntilSuccessful": "num_attempts", "Repeat": "num_cycles", "Timeout": "msec"}
-#: A tree may hold at most this many nodes (a file cannot make the runner build a million).
-MAX_TREE_NODES = 2000
-#: An XML tree file may be at most this large.
-MAX_XML_BYTES = 1_000_000
 
 
 @dataclass
@@ -137,8 +134,8 @@ def from_xml(path: Path) -> Element:
         data = path.read_bytes()
     except OSError as exc:
         raise MissionError(f"cannot read the tree file ({exc.strerror or exc})", where=file) from None
-    if len(data) > MAX_XML_BYTES:
-        raise MissionError(f"the tree file is {len(data)} bytes; expected at most {MAX_XML_BYTES}", where=file)
+    if len(data) > MAX_TREE_FILE_BYTES:
+        raise MissionError(f"the tree file is {len(data)} bytes; expected at most {MAX_TREE_FILE_BYTES}", where=file)
     root = _parse_xml(data, file)
     if root.tag != "root":
         raise MissionError(f"expected a <root BTCPP_format=\"4\"> element, found <{root.tag}>", where=root.where)

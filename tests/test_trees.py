@@ -225,3 +225,21 @@ def test_the_readme_tree_and_tasks_examples_load(tmp_path: Path) -> None:
     tasks = yaml.safe_load(re.search(r"### Tasks: what to do where.*?```yaml\n(.*?)```", readme, re.S).group(1))
     shipped = yaml.safe_load((ROOT / "missions" / "lab_tasks.yaml").read_text())
     assert tasks == {"tasks": shipped["tasks"], "finish": shipped["finish"]}
+
+
+def test_a_tree_beyond_the_node_limit_is_refused_at_the_node_that_passes_it(tmp_path: Path) -> None:
+    from missions.limits import MAX_TREE_NODES
+
+    tree = {"Sequence": {"children": ["Perceive"] * (MAX_TREE_NODES + 5)}}
+    with pytest.raises(MissionError, match=f"more than {MAX_TREE_NODES} nodes"):
+        compile_mission(load_mission(lab_copy(tmp_path, tree=tree)))
+
+
+def test_a_timeout_keeps_the_hal_clock_and_stops_its_child(tmp_path: Path) -> None:
+    from missions.testing import SimRig
+
+    tree = {"Timeout": {"msec": 1500, "child": {"DriveFor": {"speed": 0.1, "s": 10}}}}
+    rig = SimRig.from_mission(lab_copy(tmp_path, tree=tree), seed=1)
+    root = compile_mission(rig.mission).root
+    assert rig.run(root, seconds=5.0) == py_trees.common.Status.FAILURE
+    assert 1.5 <= rig.hal.now() < 1.6 and rig.hal.last_command == (0.0, 0.0)
