@@ -85,8 +85,19 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
                    + ("both" if spec.targets is not None else "neither"), *(("tasks",) if spec.tasks else ()))
     if len(spec.tasks or ()) > MAX_TASKS:
         raise fail(f"{len(spec.tasks or ())} tasks; expected at most {MAX_TASKS} (the limit)", "tasks")
+    # independent problems are all collected (mission check lists them), each on its own line
+    problems: list[MissionError] = []
+
+    def noted(check: Any, *args: Any) -> Any:
+        try:
+            return check(*args)
+        except MissionError as exc:
+            problems.append(exc)
+            return None
+
     if spec.targets is not None:
-        targets = [office_index(t, "targets", i) for i, t in enumerate(spec.targets)]
+        targets = [office for office in (noted(office_index, t, "targets", i) for i, t in enumerate(spec.targets))
+                   if office is not None]
         if len(set(targets)) != len(targets):
             raise fail("a target is listed twice", "targets")
         tasks = tuple(PlannedTask(t, "deliver", "deliver") for t in targets)
@@ -103,20 +114,37 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
         raise fail(f"no backend named '{spec.robot.backend}'; expected one of {', '.join(backend_names())}",
                    "robot", "backend")
     missing_capability(spec, get_backend(spec.robot.backend), fail)  # e.g. a lift guard on a robot with no IMU
-    _check_state_model(spec, fail)
-    _check_measurement_model(spec, set(colours), known, fail)
-    _check_one_camera(positions, fail)
-    _check_bands(spec, fail)
+    noted(_check_state_model, spec, fail)
+    noted(_check_measurement_model, spec, set(colours), known, fail)
+    noted(_check_one_camera, positions, fail)
+    noted(_check_bands, spec, fail)
     if spec.sim is not None:
-        _check_palette(spec, set(colours), fail)
-        _check_world_size(spec, fail)
-        check_floor_image(spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
-        _check_faults(spec, len(colours), fail)
+        noted(_check_palette, spec, set(colours), fail)
+        noted(_check_world_size, spec, fail)
+        noted(check_floor_image, spec.sim.world, path.parent, fail)  # from the image's header, before decoding it
+        noted(_check_faults, spec, len(colours), fail)
     elif spec.robot.backend == "sim":
         raise fail("the simulator needs the mission's sim: section (the simulated world), which is missing; "
                    "add one, or name a real robot", "robot", "backend")
+    if problems:
+        raise first_of(problems)
     return LoadedMission(spec, path, positions, tuple(colours), tuple(labels), tuple(targets), start, colour_spec,
                          tasks, spec.tasks is not None, finish_office)
+
+
+def first_of(problems: list[MissionError]) -> MissionError:
+    """The first problem in the file, carrying the others (in file order) in ``also``."""
+    def position(error: MissionError) -> tuple[int, int]:
+        parts = error.where.rsplit(":", 2)
+        try:
+            return int(parts[-2]), int(parts[-1])
+        except (IndexError, ValueError):
+            return (0, 0)
+
+    every = sorted((p for error in problems for p in (error, *error.also)), key=position)
+    first = every[0]
+    first.also = every[1:]
+    return first
 
 
 #: A mission may list at most this many tasks.

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -91,7 +92,8 @@ def _and_beyond_typos(error: MissionError, exc: pydantic.ValidationError, data: 
         close = difflib.get_close_matches(name, _allowed_fields(parent), n=1) if e["type"] == "extra_forbidden" else []
         node = fixed
         for part in _data_path(parent, data):
-            node = node[part] if isinstance(node, (dict, list)) else None
+            inside = isinstance(node, dict) and part in node or isinstance(node, list) and isinstance(part, int)
+            node = node[part] if inside else None  # (a union member's tag: no such place in the file)
         if not close or not isinstance(node, dict) or close[0] in node or name not in node:
             return error  # not only typos: the checks would run on a guess
         node[close[0]] = node.pop(name)
@@ -246,9 +248,16 @@ def _tags(loc: tuple[Any, ...]) -> list[str]:
 
 
 def _strip(tp: Any) -> Any:
-    while typing.get_origin(tp) is typing.Annotated:
-        tp = typing.get_args(tp)[0]
-    return tp
+    """Through Annotated, and through an optional section (``SimSpec | None``: pydantic adds no tag for None)."""
+    while True:
+        if typing.get_origin(tp) is typing.Annotated:
+            tp = typing.get_args(tp)[0]
+            continue
+        members = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union, types.UnionType) else ()
+        if len(members) == 2 and type(None) in members:
+            tp = next(m for m in members if m is not type(None))
+            continue
+        return tp
 
 
 def _union_member(tp: Any, tag: Any) -> Any:

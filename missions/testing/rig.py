@@ -3,9 +3,9 @@
     from missions.testing import SimRig
 
     rig = SimRig.from_mission("missions/lab.yaml", seed=3,
-                              overrides={"sim": {"world": {"width_m": 2.0, "height_m": 1.2}}})
+                              overrides={"sim": {"world": {"width_m": 4.2, "height_m": 2.6, "patch_length_m": 0.25}}})
     status = rig.run(MyBehaviour("mine"), seconds=5.0)
-    assert rig.hal.true_pose.x > 0
+    assert rig.state.failure is None
 
 Every tick runs the mission's own Perceive first (so ``rig.state.line`` and
 ``rig.state.colour`` are fresh), then your behaviour, then advances simulated time.
