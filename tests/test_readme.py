@@ -262,3 +262,17 @@ def test_the_readme_commands_that_need_no_robot_run(tmp_path: Path) -> None:
         proc = run_line(line, cwd=tmp_path)
         assert proc.returncode == 0, (line, proc.stderr)
     assert len(ran) >= 8, ran
+
+
+@pytest.mark.parametrize("block", re.findall(r"```yaml\n(.*?)```", README, re.S),
+                         ids=lambda b: "+".join(list(yaml.safe_load(b))[:3]))
+def test_every_readme_yaml_snippet_is_a_valid_part_of_a_mission(block: str) -> None:
+    """Each YAML block is a piece of a mission: on top of lab.yaml it loads (a mistake in it fails here)."""
+    from missions.loader import load_mission_text
+    from missions.testing.rig import deep_merge
+
+    part = yaml.safe_load(block)
+    data = deep_merge(yaml.safe_load((ROOT / "missions" / "lab.yaml").read_text()), part)
+    if "tasks" in part:
+        data.pop("targets")  # a mission gives one or the other
+    load_mission_text(yaml.safe_dump(data, sort_keys=False), "README.md (yaml block)", base_path=ROOT / "missions" / "lab.yaml")
