@@ -40,7 +40,8 @@ def one_by_one(mission: str, seeds: str) -> float:
     t0 = time.monotonic()
     for seed in parse_seeds(seeds):
         subprocess.run([str(MISSION_BIN.with_name("run-mission")), mission, "--sim", "--seed", str(seed), "--no-log",
-                        "--quiet"], check=False, cwd=ROOT, stdout=subprocess.DEVNULL)
+                        "--quiet"], check=False, cwd=ROOT, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
     return time.monotonic() - t0
 
 

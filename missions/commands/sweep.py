@@ -281,7 +281,8 @@ class Sweep:
     max_time_s: float | None = None
 
     def tasks(self) -> list[Task]:
-        return [Task(i, combo.text, self.file, seed, self.max_time_s)
+        file = str(Path(self.file).resolve())  # a worker (a Ray node) may start elsewhere: its files by full path
+        return [Task(i, combo.text, file, seed, self.max_time_s)
                 for i, (combo, seed) in enumerate(itertools.product(self.combinations, self.seeds))]
 
     def swept(self, index: int) -> dict[str, Any]:
