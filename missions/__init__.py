@@ -1,5 +1,6 @@
-"""The mission language, its loader and the commands."""
+"""The mission language, its loader and the commands.
 
-from hal.image_limits import limit_opencv
-
-limit_opencv()  # before anything imports cv2 (see hal/image_limits.py)
+Imports nothing: the console scripts (missions/commands/entry.py) must install their signal
+handlers before any of the product is imported. OpenCV's decoder limits are set by
+``hal/__init__.py``, which every path to OpenCV in the product goes through, and by the entry.
+"""

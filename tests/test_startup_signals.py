@@ -1,6 +1,6 @@
 """Issue 14 item 6: a SIGINT at any moment of start-up is one line and exit 130; a closed pipe is no traceback.
 
-The console scripts start in ``mission_runner.entry``, which installs the handlers before any mission
+The console scripts start in ``missions.commands.entry``, which installs the handlers before any mission
 code (NumPy, OpenCV, py_trees, pydantic: most of a second) is imported. A shell's background job
 starts with SIGINT ignored; it is honoured all the same. What Python does before running any code of
 ours (importing its ``site`` module, some milliseconds) is outside our reach: a signal there is
@@ -34,7 +34,9 @@ def _interrupt(command: list[str], delay: float, *, ignored: bool) -> subprocess
 @pytest.mark.parametrize("ignored", [False, True], ids=["foreground", "background-job"])
 def test_sigint_during_start_up_is_one_line_and_130(ignored: bool) -> None:
     command = [str(BIN / "run-mission"), "missions/lab.yaml", "--sim", "--quiet", "--no-log", "--max-time", "30"]
-    for delay in DELAYS:
+    # a background job starts with SIGINT ignored: one that arrives before Python runs our first line (its
+    # start-up takes ~0.1 s on a busy machine) is dropped by the kernel, out of anyone's reach
+    for delay in DELAYS if not ignored else DELAYS[1:]:
         proc = _interrupt(command, delay, ignored=ignored)
         if "init_import_site" in proc.stderr:  # Python's own start-up, before any code of ours
             continue
@@ -52,10 +54,13 @@ def test_sigint_while_mission_check_loads() -> None:
 
 
 def test_the_entry_module_imports_no_mission_code() -> None:
-    code = ("import sys, mission_runner.entry; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in {'missions', 'hal', 'numpy', 'cv2', 'behaviours'}))")
+    """Only the (empty) packages it lives in come before the handlers."""
+    code = ("import sys, missions.commands.entry; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in {'missions', 'hal', 'numpy', 'cv2', 'behaviours',"
+            " 'pydantic', 'py_trees', 'yaml'}))")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+    expected = ["missions", "missions.commands", "missions.commands.entry"]
+    assert proc.stdout.strip() == str(expected), proc.stdout + proc.stderr
 
 
 @pytest.mark.parametrize("command", [

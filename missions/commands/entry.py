@@ -12,8 +12,9 @@ it) and one that escapes them is the same one line and 130.
 A reader that closes the pipe early (``mission schema | head``) is not an error of ours: no
 traceback, exit 141 (128 + SIGPIPE, what a shell reports for a program killed by it).
 
-This module and its package import nothing of the mission code before the handlers are in: keep it
-so (tests/test_startup_signals.py).
+This module imports nothing of the mission code before the handlers are in, and the packages it
+lives in (``missions``, ``missions.commands``) import nothing at all: keep it so
+(tests/test_startup_signals.py).
 """
 
 from __future__ import annotations
@@ -44,6 +45,9 @@ def _main(prog: str, name: str, argv: Sequence[str] | None) -> int:
     signal.signal(signal.SIGINT, early)
     signal.signal(signal.SIGTERM, early)
     try:
+        from hal.image_limits import limit_opencv
+
+        limit_opencv()  # OpenCV's decoder limits, before anything imports cv2 (hal/__init__.py does it too)
         from missions.commands import cli
 
         main = getattr(cli, name)
