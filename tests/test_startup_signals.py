@@ -46,7 +46,7 @@ def test_sigint_during_start_up_is_one_line_and_130(ignored: bool) -> None:
 
 
 def test_sigint_while_mission_check_loads() -> None:
-    for delay in (0.1, 0.4):
+    for delay in (0.2, 0.4):  # as a background job: see above
         proc = _interrupt([str(BIN / "mission"), "check", "missions/lab.yaml"], delay, ignored=True)
         if "init_import_site" in proc.stderr:
             continue
