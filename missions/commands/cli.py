@@ -538,6 +538,6 @@ def _schema(out: str | None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from mission_runner.entry import run_mission  # what the run-mission script runs: interrupts, broken pipes
+    from missions.commands.entry import run_mission  # what the run-mission script runs: interrupts, broken pipes
 
     sys.exit(run_mission())
