@@ -83,8 +83,6 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
     if (spec.targets is None) == (spec.tasks is None):
         raise fail("expected either targets (offices to deliver to) or tasks (what to do where), not "
                    + ("both" if spec.targets is not None else "neither"), *(("tasks",) if spec.tasks else ()))
-    if len(spec.tasks or ()) > MAX_TASKS:
-        raise fail(f"{len(spec.tasks or ())} tasks; expected at most {MAX_TASKS} (the limit)", "tasks")
     # independent problems are all collected (mission check lists them), each on its own line
     problems: list[MissionError] = []
 
@@ -145,10 +143,6 @@ def first_of(problems: list[MissionError]) -> MissionError:
     first = every[0]
     first.also = every[1:]
     return first
-
-
-#: A mission may list at most this many tasks.
-MAX_TASKS = 100
 
 
 def _plan(task: Task, office: int, office_index: Any, i: int) -> PlannedTask:
