@@ -27,6 +27,7 @@ import statistics
 import sys
 import tempfile
 import time
+from itertools import zip_longest
 from pathlib import Path
 from typing import Any
 
@@ -168,6 +169,24 @@ def table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def collect(args: Any, sets: dict[str, list[int]], done: dict[int, dict[str, Any]], started: float, *,
+            finished: bool) -> dict[str, Any]:
+    results: dict[str, Any] = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": f"{platform.machine()} {platform.processor() or ''}, {multiprocessing.cpu_count()} cores".strip(),
+        "python": platform.python_version(), "mission": MISSION, "max_time_s": MAX_TIME_S,
+        "command": "python benchmarks/random_labs.py " + " ".join(sys.argv[1:]), "finished": finished, "sets": {},
+    }
+    for name, labs in sets.items():
+        entries = [done[lab] for lab in labs if lab in done]
+        if entries:
+            results["sets"][name] = {"seeds": [labs[0], labs[-1]], "calibrated": summarise(entries, "calibrated"),
+                                     "report": summarise(entries, "report"), "failures": failures(entries),
+                                     "labs": entries}
+    results["wall_s"] = round(time.monotonic() - started, 1)
+    return results
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--labs", default="1-100", help="tuning lab seeds, e.g. 1-100 or 3,7,9")
@@ -179,29 +198,20 @@ def main() -> int:
     sets = {k: v for k, v in sets.items() if v}
     started = time.monotonic()
     done: dict[int, dict[str, Any]] = {}
-    every = [lab for labs in sets.values() for lab in labs]
+    # held-out labs interleaved with the tuning ones, so a run cut short still reports on both
+    every = [lab for pair in zip_longest(*sets.values()) for lab in pair if lab is not None]
+    results: dict[str, Any] = {}
     with multiprocessing.get_context("spawn").Pool(max(1, args.workers)) as pool:
         for k, lab in enumerate(pool.imap_unordered(one_lab, every), 1):
             done[lab["lab"]] = lab
             c = lab.get("calibrated")
-            verdict = "lap failed" if not lab["lap"]["ok"] else "exact" if exact(c) else f"run {c['delivered']}"
+            verdict = (f"lap failed ({lab['lap']['reason']})" if not lab["lap"]["ok"] else "exact" if exact(c)
+                       else f"run delivered {c['delivered']}, false {c['false_deliveries']} ({c['reason']})")
             print(f"[{k}/{len(every)} {time.monotonic() - started:.0f} s] lab {lab['lab']}: {verdict}; "
                   f"report {'exact' if exact(lab['report']) else lab['report']['delivered']}", file=sys.stderr)
-    results: dict[str, Any] = {
-        "date": time.strftime("%Y-%m-%d"),
-        "machine": f"{platform.machine()} {platform.processor() or ''}, {multiprocessing.cpu_count()} cores".strip(),
-        "python": platform.python_version(), "mission": MISSION, "max_time_s": MAX_TIME_S,
-        "command": "python benchmarks/random_labs.py " + " ".join(sys.argv[1:]), "sets": {},
-    }
-    for name, labs in sets.items():
-        entries = [done[lab] for lab in labs]
-        results["sets"][name] = {"seeds": [labs[0], labs[-1]], "calibrated": summarise(entries, "calibrated"),
-                                 "report": summarise(entries, "report"), "failures": failures(entries),
-                                 "labs": entries}
-    results["wall_s"] = round(time.monotonic() - started, 1)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=1))
+            results = collect(args, sets, done, started, finished=k == len(every))
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.out).write_text(json.dumps(results, indent=1))  # after every lab: a cut-short run still counts
     for name, entry in results["sets"].items():
         for line in entry["failures"]:
             print(f"{name}: {line}", file=sys.stderr)

@@ -1,0 +1,55 @@
+"""Fixes for failures found on random labs (benchmarks/random_labs.py, sim.randomize), each with its lab."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from test_perception_rendered import pose_along
+
+from hal.sim.backend import FloorRenderer, Optics
+from hal.sim.camera import PinholeCamera
+from hal.sim.lighting import LightingSchedule, NoiseBank
+from hal.sim.randomize import exposure_gain
+from hal.sim.worlds import build_world
+from missions.loader import load_mission_text
+from perception.line import detect_line
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = ROOT / "missions" / "lab_calibrated.yaml"
+
+
+def random_lab(seed: int):
+    data = yaml.safe_load(MISSION.read_text())
+    data["sim"]["randomize"] = {"seed": seed}
+    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"random lab {seed}", base_path=MISSION,
+                                calibration_required=False)
+    world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
+    camera = PinholeCamera.from_spec(mission.spec.sim.camera)
+    sim = mission.spec.sim
+    optics = Optics(sim.camera.vignetting, 30.0, lambda: (0.18, 0.0))  # vignetting and motion blur at cruise speed
+    renderer = FloorRenderer(world, camera, tuple(int(c) for c in sim.palette["floor"]), optics)
+    noise = NoiseBank(camera.height, camera.width, sim.noise_sigma, np.random.default_rng(0))
+    return mission, world, renderer, noise
+
+
+def test_a_narrow_blurred_tape_under_dim_light_is_still_the_line() -> None:
+    """Random lab 7: a 17 mm tape 94 grey levels darker than the floor, under the mission's cloudy
+    light, shows a dip of only ~40 in the line band once the optics blur it; with min_contrast 40
+    the calibration lap lost the line ("line lost for more than 4 s") on the first straight."""
+    mission, world, renderer, noise = random_lab(7)
+    t = 40.0  # where the lap lost it: the cloudy light, the exposure as it was then
+    light = LightingSchedule(mission.spec.sim.lighting).light(t).scaled(gain=exposure_gain(mission.spec.sim.randomize)(t))
+    lost = 0
+    poses = [pose_along(world, s) for s in np.arange(0.2, world.loop_length_m, 0.25)]
+    on_tape = [p for p in poses if world.office_label.size and _off_patch(world, p)]
+    for pose in on_tape:
+        lost += not detect_line(renderer.render(pose, light, noise, 0), mission.spec.perception.line).found
+    assert len(on_tape) > 20 and lost <= 0.05 * len(on_tape)
+
+
+def _off_patch(world, pose) -> bool:
+    """No patch within 0.35 m of the robot (the line band sees bare floor and tape)."""
+    return all(np.hypot(pose[0] - p.centre_xy[0], pose[1] - p.centre_xy[1]) > 0.35 for p in world.patches)
