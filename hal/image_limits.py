@@ -46,6 +46,24 @@ OPENCV_LIMITS = {
 _JPEG_SCAN_BYTES = 4 * 1024 * 1024
 
 
+#: OpenCV worker threads of every process that imports hal (the simulator, replay, the robot).
+#: Every per-frame operation is small (a 160x120 warp, a few passes over 640x480, band means):
+#: a second thread's hand-off costs about what it saves, and on cores shared with sweeps (one
+#: run per core) or other work it only competes for them (benchmarks/sim_speed.py). One thread
+#: also makes the results independent of the core count: ``cv2.mean`` sums in per-thread
+#: blocks, so its last digit would differ between a run and its replay on another machine.
+#: NumPy's BLAS is left at its default: our matrix products are 3x3 to 16x3, far below the size
+#: at which OpenBLAS starts threads (its threads stay idle; checked per thread in /proc).
+OPENCV_THREADS = 1
+
+
+def limit_opencv_threads() -> None:
+    """Run OpenCV on :data:`OPENCV_THREADS` threads (imports cv2: call after :func:`limit_opencv`)."""
+    import cv2
+
+    cv2.setNumThreads(OPENCV_THREADS)
+
+
 def limit_opencv() -> None:
     """Set OpenCV's decoder limits (they only take effect if cv2 is not imported yet)."""
     for name, value in OPENCV_LIMITS.items():

@@ -35,13 +35,6 @@ from hal.sim.randomize import exposure_gain, randomized_spec
 from hal.sim.world import World
 
 _EPS = 1e-9
-#: OpenCV threads of a simulated run (set by :func:`build`, process-wide). Every per-frame
-#: operation is small (a 160x120 warp, a few passes over 640x480): a second thread's hand-off
-#: costs about what it saves, and on a machine shared by sweeps (one run per core) or other
-#: work it only competes for the cores (benchmarks/sim_speed.py measures both). NumPy's BLAS
-#: is left at its default: the runs' matrix products are 3x3 to 16x3, far below the size at
-#: which OpenBLAS starts threads (its threads stay idle; checked per thread in /proc).
-SIM_CV_THREADS = 1
 
 
 def render_scale(camera: PinholeCamera, metres_per_px: float) -> int:
@@ -373,7 +366,6 @@ def build(request: BuildRequest) -> SimBackend:
     """The backend table's builder (hal/backends.py): the mission's world, or ``request.world`` reused."""
     from hal.sim.worlds import build_world
 
-    cv2.setNumThreads(SIM_CV_THREADS)
     world = request.world
     if world is None:
         world = build_world(list(request.offices), request.start_before, request.sim, request.base_dir)
