@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -26,23 +27,29 @@ ROOT = Path(__file__).resolve().parents[1]
 MISSION_BIN = Path(sys.executable).with_name("mission")
 
 
-def sweep(mission: str, seeds: str, extra: list[str], out: Path) -> float:
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def sweep(mission: str, seeds: str, extra: list[str], out: Path) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of the command and its worker processes; Ray's own workers not counted)."""
     cmd = [str(MISSION_BIN), "sweep", mission, "--seeds", seeds, "--quiet", "--out", str(out), *extra]
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), _children_cpu()
     subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-    return time.monotonic() - t0
+    return time.monotonic() - t0, _children_cpu() - cpu0
 
 
-def one_by_one(mission: str, seeds: str) -> float:
+def one_by_one(mission: str, seeds: str) -> tuple[float, float]:
     """The same runs one after another, each its own `run-mission --sim --seed N --no-log` process."""
     from missions.commands.sweep import parse_seeds
 
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), _children_cpu()
     for seed in parse_seeds(seeds):
         subprocess.run([str(MISSION_BIN.with_name("run-mission")), mission, "--sim", "--seed", str(seed), "--no-log",
                         "--quiet"], check=False, cwd=ROOT, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)
-    return time.monotonic() - t0
+    return time.monotonic() - t0, _children_cpu() - cpu0
 
 
 def same_runs(a: Path, b: Path) -> bool:
@@ -63,9 +70,9 @@ def main() -> int:
     results = []
     load = os.getloadavg()[0]
     if args.one_by_one:
-        wall = one_by_one(args.mission, args.seeds)
+        wall, cpu = one_by_one(args.mission, args.seeds)
         results.append({"label": "run-mission one by one", "args": [], "wall_s": round(wall, 2),
-                        "same_runs_as_first_sweep": None})
+                        "cpu_s": round(cpu, 2), "same_runs_as_first_sweep": None})
         print(f"run-mission one by one: {wall:.1f} s", file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         outs = []
@@ -75,14 +82,15 @@ def main() -> int:
             configs.append((f"Ray {args.ray}" + (f", {args.ray_workers} CPUs" if args.ray_workers else ""), ray_extra))
         for label, extra in configs:
             out = Path(tmp) / f"{len(outs)}.json"
-            wall = sweep(args.mission, args.seeds, extra, out)
+            wall, cpu = sweep(args.mission, args.seeds, extra, out)
             outs.append(out)
-            results.append({"label": label, "args": extra, "wall_s": round(wall, 2),
+            results.append({"label": label, "args": extra, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
                             "same_runs_as_first_sweep": same_runs(outs[0], out)})
-            print(f"{label}: {wall:.1f} s", file=sys.stderr, flush=True)
+            print(f"{label}: {wall:.1f} s wall, {cpu:.1f} s CPU", file=sys.stderr, flush=True)
     base = results[0]["wall_s"]  # the first: one by one, or the first worker count
     for r in results:
         r["speed_up"] = round(base / r["wall_s"], 2)
+        r["cores_used"] = round(r["cpu_s"] / r["wall_s"], 2)  # below the workers: the machine was busy
     report = {
         "date": time.strftime("%Y-%m-%d"), "mission": args.mission, "seeds": args.seeds,
         "cores": os.cpu_count(), "load_average_at_start": load, "load_average_at_end": os.getloadavg()[0], "python": platform.python_version(),
@@ -90,7 +98,8 @@ def main() -> int:
     }
     path = ROOT / "benchmarks" / "results" / "sweep_scaling.json"
     path.write_text(json.dumps(report, indent=1) + "\n")
-    line = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x)" for r in results)
+    line = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x, {r['cores_used']:.2f} cores used)"
+                     for r in results)
     print(f"`mission sweep {args.mission} --seeds {args.seeds}` timed from outside: {line}; "
           f"same runs in every sweep: {all(r['same_runs_as_first_sweep'] is not False for r in results)}; "
           f"load average {load:.1f} at the start, {report['load_average_at_end']:.1f} at the end")
