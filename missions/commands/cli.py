@@ -538,6 +538,6 @@ def _schema(out: str | None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    from missions.commands.entry import run_mission  # what the run-mission script runs: interrupts, broken pipes
-
-    sys.exit(run_mission())
+    # the run-mission script starts in missions/commands/entry.py (signals before these imports); this is for
+    # `python -m missions.commands.cli`, which has already imported everything
+    sys.exit(run_mission_main())
