@@ -9,14 +9,14 @@ from behaviours.base import MissionBehaviour
 from behaviours.config import Safety
 from behaviours.state import LineSighting
 from hal.base import Frame
+from perception.calibrated import CalibratedClassifier
 from perception.classifiers import make_classifier
 from perception.colour import NOTHING, read_colour
 from perception.config import ColourReading, LineDetector
-from perception.calibrated import CalibratedClassifier
 from perception.frame_health import garbled_rows, same_image, signature
+from perception.line import detect_line
 from perception.normalise import Background
 from perception.patches import PatchDetector, PatchReading
-from perception.line import detect_line
 
 #: A frame counts as frozen from the second identical repeat on: one repeat can be chance
 #: (a static scene and sensor noise that happens to match), two in a row is a stuck camera.

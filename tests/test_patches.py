@@ -171,7 +171,12 @@ def pale_mission(folder: Path, name: str, sim: dict) -> Path:
     from missions.testing import deep_merge
 
     data = yaml.safe_load((ROOT / "missions" / "lab_calibrated.yaml").read_text())
-    data = deep_merge(data, {"sim": copy.deepcopy(sim)})
+    sim = copy.deepcopy(sim)
+    lens = sim.get("camera", {})  # the optics are the robot's camera (robot.camera), not the simulator's
+    robot_camera = {k: lens.pop(k) for k in ("hfov_deg",) if k in lens}
+    if "pitch_deg" in lens:
+        robot_camera["mount"] = {"pitch_deg": lens.pop("pitch_deg")}
+    data = deep_merge(data, {"sim": sim, "robot": {"camera": robot_camera}})
     data["colours"]["file"] = f"calibration/{name}.yaml"
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
