@@ -33,7 +33,8 @@ def _interrupt(command: list[str], delay: float, *, ignored: bool) -> subprocess
 
 @pytest.mark.parametrize("ignored", [False, True], ids=["foreground", "background-job"])
 def test_sigint_during_start_up_is_one_line_and_130(ignored: bool) -> None:
-    command = [str(BIN / "run-mission"), "missions/lab.yaml", "--sim", "--quiet", "--no-log", "--max-time", "30"]
+    # --realtime: the run lasts its 30 s whatever the machine, so every delay lands before its end
+    command = [str(BIN / "run-mission"), "missions/lab.yaml", "--sim", "--realtime", "--quiet", "--no-log", "--max-time", "30"]
     # a background job starts with SIGINT ignored: one that arrives before Python runs our first line (its
     # start-up takes ~0.1 s on a busy machine) is dropped by the kernel, out of anyone's reach
     for delay in DELAYS if not ignored else DELAYS[1:]:
