@@ -32,14 +32,19 @@ def load_mission(path: str | Path, *, calibration_required: bool = True) -> Load
     `mission calibrate`, which writes it).
     """
     path = Path(path)
+    return load_mission_text(read_mission_text(path), str(path), base_path=path,
+                             calibration_required=calibration_required)
+
+
+def read_mission_text(path: Path) -> str:
+    """A mission file's text, at most MAX_MISSION_BYTES; a located error if it cannot be read."""
     file = str(path)
     try:
-        text = read_text(path, MAX_MISSION_BYTES, "mission file")
+        return read_text(path, MAX_MISSION_BYTES, "mission file")
     except FileNotFoundError:
         raise MissionError("no such file; expected a mission YAML file", where=file) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise MissionError(f"cannot read the file ({exc})", where=file) from None
-    return load_mission_text(text, file, base_path=path, calibration_required=calibration_required)
 
 
 def load_mission_text(

@@ -31,8 +31,7 @@ from typing import Any
 import yaml
 
 from missions.errors import HANDLED, MissingExtra, MissionError, UsageError
-from missions.limits import MAX_MISSION_BYTES, read_text
-from missions.loader import LoadedMission, load_mission_text
+from missions.loader import LoadedMission, load_mission_text, read_mission_text
 
 #: Thread pools of the numeric libraries, one thread each in a worker: the parallelism is the runs.
 THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
@@ -294,12 +293,7 @@ def plan(file: str, *, seeds: str = "1", starts: str | None = None, lighting: st
          sets: Sequence[str] = (), max_time_s: float | None = None) -> Sweep:
     """Read the mission, build the grid, and load every grid point (errors name the option)."""
     path = Path(file)
-    try:
-        text = read_text(path, MAX_MISSION_BYTES, "mission file")
-    except FileNotFoundError:
-        raise MissionError("no such file; expected a mission YAML file", where=file) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MissionError(f"cannot read the file ({exc})", where=file) from None
+    text = read_mission_text(path)
     base = load_mission_text(text, file, base_path=path)  # the file's own errors, at their lines
     data = yaml.safe_load(text)
     axes: list[Axis] = []
