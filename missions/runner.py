@@ -6,6 +6,7 @@ sent to the wheels is a zero command.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -38,6 +39,9 @@ class RunResult:
     mission_name: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
     labels: tuple[str, ...] = ()  # each office's label (its index when the map gives none)
+    distance_m: float | None = None  # odometry: the path length the wheels measured (None: no odometry)
+    true_distance_m: float | None = None  # simulator: the path the axle centre truly drove
+    physical_limit_s: float | None = None  # simulator: the fastest the robot could have done this run
 
     @property
     def exit_code(self) -> int:
@@ -70,7 +74,14 @@ class RunResult:
             "sim_time_s": round(self.sim_time_s, 3),
             "wall_time_s": round(self.wall_time_s, 3),
             "ticks": self.ticks,
+            "distance_m": None if self.distance_m is None else round(self.distance_m, 3),
+            "line_lost": sum(1 for _, kind, _ in s.events if kind == "line_lost"),
         }
+        if self.true_distance_m is not None:
+            out["true_distance_m"] = round(self.true_distance_m, 3)
+        if self.physical_limit_s is not None:
+            out["physical_limit_s"] = round(self.physical_limit_s, 3)
+            out["lap_ratio"] = round(self.sim_time_s / self.physical_limit_s, 4) if self.physical_limit_s > 0 else None
         if self.simulated:
             out["false_deliveries"] = false_deliveries(s)
             out["missed_targets"] = missed_targets(s)
@@ -109,6 +120,36 @@ def missed_targets(state: MissionState) -> list[int]:
     return [t for t in state.targets if t not in reached]
 
 
+def physical_limit_s(true_distance_m: float, deliveries: int, turn_deg: float, pause_s: float,
+                     max_linear: float, max_angular: float) -> float:
+    """The fastest this run could have been: the path actually driven at the top speed, plus per delivery
+    a turn to the office and back at the top turn rate and the mission's own pause (the summary's
+    ``physical_limit_s``; ``lap_ratio`` = ``sim_time_s`` / it). Accelerations are not counted: the
+    limit is a bound no robot reaches."""
+    turns = 2.0 * math.radians(turn_deg) / max_angular
+    return true_distance_m / max_linear + deliveries * (turns + pause_s)
+
+
+class Odometer:
+    """The path length odometry measured: the sum of the distances between successive odometry poses
+    (read once per tick; a turn in place adds nothing, as the axle centre stays put)."""
+
+    def __init__(self) -> None:
+        self.distance_m: float | None = None
+        self._last: tuple[float, float] | None = None
+
+    def read(self, hal: Backend) -> None:
+        odo = hal.odometry()
+        if odo is None:
+            return
+        here = (float(odo.x), float(odo.y))
+        if self._last is None:
+            self.distance_m = 0.0
+        else:
+            self.distance_m = (self.distance_m or 0.0) + math.dist(here, self._last)
+        self._last = here
+
+
 def offices_to_localize(state: MissionState) -> int | None:
     """Patch count at which the belief first puts at least LOCALIZED (0.9) on the true office."""
     return readings_to_localize(None if u.true_office is None else float(u.belief[u.true_office])
@@ -134,11 +175,13 @@ def run_mission(
     wall0 = time.monotonic()
     outcome, reason = "failed", "not started"
     t0 = 0.0
+    odometer = Odometer()
     try:
         hal.start()
         t0 = hal.now()
         _setup(root, hal, state)
         while True:
+            odometer.read(hal)
             root.tick_once()
             ticks += 1
             state.active = _active_leaf(root)
@@ -167,16 +210,26 @@ def run_mission(
         outcome, reason = "interrupted", "interrupted by the user"
     finally:
         _stop_everything(root, hal)
+    try:
+        odometer.read(hal)
+    except Exception:  # a closed real link may not answer any more: the distance up to the last tick stands
+        pass
     sim_time = hal.now() - t0
     last = list(hal.last_command) if hal.last_command is not None else None
     truth = hal.ground_truth()
     believed = int(state.filter.estimate().office)
     finish: dict[str, Any] = {"stopped_at_office": believed, "stopped_at_label": mission.labels[believed]}
+    true_distance = limit = None
     if truth is not None:
         finish["stopped_at_true_office"] = truth.office_under_camera
+        true_distance = truth.distance_travelled_m
+        d = mission.spec.delivery
+        limit = physical_limit_s(true_distance, len(state.deliveries), d.turn_deg, d.pause_s,
+                                 hal.max_linear, hal.max_angular)
     return RunResult(outcome, reason, state, sim_time, time.monotonic() - wall0, ticks,
                      truth is not None, mission.spec.name, extra={"last_command": last, "finish": finish},
-                     labels=mission.labels)
+                     labels=mission.labels, distance_m=odometer.distance_m, true_distance_m=true_distance,
+                     physical_limit_s=limit)
 
 
 def _setup(root: Any, hal: Backend, state: MissionState) -> None:
