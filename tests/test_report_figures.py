@@ -3,11 +3,14 @@ crossing or a delivery turn is drawn apart), and its legend sits beside the plot
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 from logged_runs import lab_run  # noqa: E402
 
 from missions.commands.report import line_and_commands, summary_text  # noqa: E402
@@ -57,3 +60,33 @@ def test_the_legend_covers_no_data() -> None:
         assert figure.x0 <= box.x0 and box.x1 <= figure.x1 and figure.y0 <= box.y0 and box.y1 <= figure.y1
     finally:
         plt.close(fig)
+
+
+def test_the_speed_profile_covers_the_run_and_tells_straights_curves_patches_and_deliveries_apart() -> None:
+    """Issue 13 item 1: the speed over a lap, from the logged poses, with a table of mean speeds."""
+    from missions.commands.report import speed_profile, speed_profile_of, speed_table
+
+    path, summary = lab_run()
+    log = read_log(path)
+    profile = speed_profile_of(log)
+    assert profile.source == "true"
+    assert float(np.sum(profile.speed * profile.dt)) == pytest.approx(summary["true_distance_m"], abs=0.01)
+    assert float(np.sum(profile.dt)) == pytest.approx(summary["sim_time_s"], abs=0.06)
+    table = {name: (v, sec, m) for name, v, sec, m in speed_table(profile)}
+    assert {"straight", "curve", "patch", "delivery"} <= set(table)
+    cruise = 0.18  # lab.yaml's line_following.cruise_speed: a straight is driven at it, a delivery turns in place
+    assert table["straight"][0] == pytest.approx(cruise, abs=0.015)
+    assert table["delivery"][0] < 0.02 and table["delivery"][1] > 3 * 2 * math.radians(90) / 1.82
+    # the delivery ticks are the Deliver branch's: each delivery decided starts one
+    starts = [e["t"] for e in log.events("delivery_started")]
+    parts = [profile.part[np.searchsorted(profile.t, t) + 1] for t in starts]
+    assert parts == ["delivery"] * len(starts)
+    fig = speed_profile(log, plt)
+    try:
+        drawn = {ln.get_label() for ln in fig.axes[0].get_lines()}
+        assert {"straight", "curve", "patch", "delivery", "top speed 0.26 m/s"} <= drawn
+    finally:
+        plt.close(fig)
+    text = summary_text(log)
+    assert "speed:     " in text and "mean m/s straight" in text
+    assert f"this run took {summary['lap_ratio']:.2f}x" in text

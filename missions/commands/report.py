@@ -27,7 +27,13 @@ _COLOUR_FALLBACK = "#9e9e9e"
 #: Behaviours shaded behind the time plots, by the branch that was running.
 _ACTIVITIES = (("Deliver", "#f4c27a"), ("Read patch", "#a8d5a2"), ("Cross patch", "#c9c3ee"),
                ("Search line", "#f7e07a"), ("Stale camera guard", "#f29b9b"))
-FIGURES = ("belief_at_patches.png", "belief_heatmap.png", "line_and_commands.png", "trajectory.png")
+FIGURES = ("belief_at_patches.png", "belief_heatmap.png", "line_and_commands.png", "trajectory.png",
+           "speed_profile.png")
+#: The platform's top speed (TurtleBot3 Waffle Pi), drawn on the speed profile.
+TOP_SPEED = 0.26
+#: Curvature (1/m, heading change per metre driven, over STRAIGHT_WINDOW_M) below which the path is straight.
+STRAIGHT_CURVATURE = 0.5
+STRAIGHT_WINDOW_M = 0.1
 
 
 @dataclass
@@ -56,7 +62,8 @@ def make_report(run: str | Path, out_dir: str | Path | None = None) -> Report:
     out.mkdir(parents=True, exist_ok=True)
     files = []
     for name, draw in (("belief_at_patches.png", belief_at_patches), ("belief_heatmap.png", belief_heatmap),
-                       ("line_and_commands.png", line_and_commands), ("trajectory.png", trajectory)):
+                       ("line_and_commands.png", line_and_commands), ("trajectory.png", trajectory),
+                       ("speed_profile.png", speed_profile)):
         fig = draw(log, plt)
         if fig is None:
             continue
@@ -285,6 +292,137 @@ def trajectory(log: LoggedRun, plt: Any) -> Any:
     return fig
 
 
+@dataclass
+class SpeedProfile:
+    """Speed over the run, one value per tick interval, from the logged poses.
+
+    The distance is the simulator's true path when logged, else odometry's; the heading is the
+    same source's. ``part`` names what the robot was doing: "straight" and "curve" (following the
+    line, by the path's curvature), "patch" (reading or crossing a patch), "delivery", "search".
+    """
+
+    t: np.ndarray  # interval start times, s
+    dt: np.ndarray  # interval lengths, s
+    s: np.ndarray  # distance driven at the interval start, m
+    speed: np.ndarray  # m/s over the interval
+    part: np.ndarray  # str per interval
+    source: str  # "true" or "odometry"
+
+    def mean_speed(self, part: str) -> float | None:
+        """Distance over time in the intervals of ``part`` (None if there are none)."""
+        seconds = self.seconds(part)
+        return self.distance(part) / seconds if seconds > 0 else None
+
+    def seconds(self, part: str) -> float:
+        return float(np.sum(self.dt[self.part == part]))
+
+    def distance(self, part: str) -> float:
+        sel = self.part == part
+        return float(np.sum(self.speed[sel] * self.dt[sel]))
+
+
+#: Profile parts in the order the table gives them, with their colours.
+SPEED_PARTS = (("straight", "#1f77b4"), ("curve", "#ff7f0e"), ("patch", "#2ca02c"), ("delivery", "#d62728"),
+               ("search", "#bcbd22"))
+
+
+def speed_profile_of(log: LoggedRun) -> SpeedProfile | None:
+    """The run's speed per tick interval, or None when the log has fewer than two poses."""
+    poses = log.messages(ch.POSE)
+    truth = [p for p in poses if p.get("true") and p["true"].get("distance_m") is not None]
+    if len(truth) >= 2:
+        t = np.array([p["t"] for p in truth], dtype=float)
+        dist = np.array([p["true"]["distance_m"] for p in truth], dtype=float)
+        theta = np.array([p["true"]["theta"] for p in truth], dtype=float)
+        source = "true"
+    else:
+        odo = [p for p in poses if p.get("odom")]
+        if len(odo) < 2:
+            return None
+        t = np.array([p["t"] for p in odo], dtype=float)
+        xy = np.array([[p["odom"]["x"], p["odom"]["y"]] for p in odo], dtype=float)
+        dist = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        theta = np.array([p["odom"]["theta"] for p in odo], dtype=float)
+        source = "odometry"
+    dt = np.diff(t)
+    ok = dt > 0
+    ds = np.diff(dist)
+    speed = np.where(ok, ds / np.where(ok, dt, 1.0), 0.0)
+    turn = np.abs((np.diff(theta) + np.pi) % (2 * np.pi) - np.pi)
+    # curvature over a window of STRAIGHT_WINDOW_M of path around each interval
+    cs = np.concatenate([[0.0], np.cumsum(ds)])
+    ct = np.concatenate([[0.0], np.cumsum(turn)])
+    mid = (cs[:-1] + cs[1:]) / 2.0
+    lo = np.searchsorted(cs, mid - STRAIGHT_WINDOW_M / 2.0, side="left")
+    hi = np.clip(np.searchsorted(cs, mid + STRAIGHT_WINDOW_M / 2.0, side="right"), 0, len(cs) - 1)
+    lo = np.clip(np.minimum(lo, hi - 1), 0, None)
+    curvature = (ct[hi] - ct[lo]) / np.maximum(cs[hi] - cs[lo], 1e-6)
+    branch = _branch_at(log, t[:-1])
+    part = np.where(curvature < STRAIGHT_CURVATURE, "straight", "curve").astype(object)
+    for name, label in (("Read patch", "patch"), ("Cross patch", "patch"), ("Deliver", "delivery"),
+                        ("Search line", "search")):
+        part[branch == name] = label
+    return SpeedProfile(t[:-1], dt, dist[:-1] - dist[0], speed, part.astype(str), source)
+
+
+def _branch_at(log: LoggedRun, t: np.ndarray) -> np.ndarray:
+    """For each time: the shaded branch (``_ACTIVITIES``) running then, or "" (from the tree snapshots)."""
+    snaps = log.messages(ch.SNAPSHOT)
+    names = [name for name, _ in _ACTIVITIES]
+    out = np.array([""] * len(t), dtype=object)
+    if not snaps:
+        return out
+    times = np.array([x["t"] for x in snaps], dtype=float)
+    branch = []
+    for x in snaps:
+        running = set(x["running"])
+        branch.append(next((n for n in names if n in running), ""))
+    idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
+    values = np.array(branch, dtype=object)
+    return np.where(idx >= 0, values[np.clip(idx, 0, None)], "")
+
+
+def speed_table(profile: SpeedProfile) -> list[tuple[str, float | None, float, float]]:
+    """(part, mean speed m/s, seconds, metres) for each part the run had."""
+    return [(name, profile.mean_speed(name), profile.seconds(name), profile.distance(name))
+            for name, _ in SPEED_PARTS if profile.seconds(name) > 0]
+
+
+def speed_profile(log: LoggedRun, plt: Any) -> Any:
+    """Speed over the distance driven, coloured by what the robot was doing, with the top speed and a table."""
+    profile = speed_profile_of(log)
+    if profile is None:
+        return None
+    start = log.start
+    fig, (ax, tab) = plt.subplots(1, 2, figsize=(13, 4.2), gridspec_kw={"width_ratios": [3.2, 1.0]})
+    for name, colour in SPEED_PARTS:
+        sel = profile.part == name
+        if not sel.any():
+            continue
+        # intervals of one part joined, the others left out (a turn in place is a point at its distance)
+        ax.plot(profile.s, np.where(sel, profile.speed, np.nan), color=colour, lw=1.4, label=name)
+    ax.axhline(TOP_SPEED, color="black", lw=0.8, ls="--", label=f"top speed {TOP_SPEED:g} m/s")
+    for i, e in enumerate(log.events("delivery_started")):
+        k = np.searchsorted(profile.t, e["t"], side="right") - 1
+        if 0 <= k < len(profile.s):
+            ax.axvline(profile.s[k], color="#d62728", lw=0.6, alpha=0.6, label="delivery decided" if i == 0 else None)
+    ax.set_xlabel("distance driven (m" + (", simulator truth)" if profile.source == "true" else ", odometry)"))
+    ax.set_ylabel("speed (m/s)")
+    ax.set_ylim(0, max(TOP_SPEED, float(np.nanmax(profile.speed)) if profile.speed.size else 0.0) * 1.15)
+    ax.set_title(f"{start['mission']}: speed over the run")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7, framealpha=0.85)
+    tab.axis("off")
+    rows = [[name, "-" if v is None else f"{v:.3f}", f"{sec:.1f}", f"{m:.2f}"] for name, v, sec, m in speed_table(profile)]
+    total_t, total_s = float(np.sum(profile.dt)), float(np.sum(profile.speed * profile.dt))
+    rows.append(["whole run", f"{total_s / total_t:.3f}" if total_t > 0 else "-", f"{total_t:.1f}", f"{total_s:.2f}"])
+    table = tab.table(cellText=rows, colLabels=["part", "mean m/s", "s", "m"], loc="center", cellLoc="right")
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    table.scale(1.0, 1.4)
+    fig.tight_layout()
+    return fig
+
+
 # --------------------------------------------------------------------- summary
 
 
@@ -332,6 +470,17 @@ def summary_text(log: LoggedRun) -> str:
         lines.append(f"line:      |error| median {np.nanmedian(e):.1f} px, 95th percentile {np.nanpercentile(e, 95):.1f} px "
                      f"while following the line ({100 * following.mean():.0f}% of ticks); not seen in "
                      f"{100 * (1 - found[following].mean()):.0f}% of those")
+    profile = speed_profile_of(log)
+    if profile is not None and profile.dt.sum() > 0:
+        parts = ", ".join(f"{name} {v:.3f}" for name, v, _, _ in speed_table(profile) if v is not None
+                          and name != "delivery")
+        total = float(np.sum(profile.speed * profile.dt))
+        lines.append(f"speed:     {total:.2f} m driven ({'simulator truth' if profile.source == 'true' else 'odometry'}), "
+                     f"mean {total / profile.dt.sum():.3f} m/s; mean m/s {parts}")
+    summary = (end or {}).get("summary") or {}
+    if summary.get("lap_ratio") is not None:
+        lines.append(f"limit:     {summary['physical_limit_s']:.1f} s physical limit for {summary['true_distance_m']:.2f} m "
+                     f"and {len(summary.get('deliveries', []))} deliveries; this run took {summary['lap_ratio']:.2f}x")
     counts = {k: len(log.events(k)) for k in ("line_lost", "guard_triggered", "turn_timeout", "error")}
     notable = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
     lines.append(f"events:    {len(log.events())} logged" + (f"; {notable}" if notable else ""))
