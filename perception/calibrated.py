@@ -20,6 +20,7 @@ view, so such changes are not normalised away. Pure numpy, no I/O.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,67 @@ class CalibratedClassification(Classification):
     fits: bool = False  # within the gate of some class
 
 
+#: Frame-to-frame brightness changes are followed on clean floor frames at this rate (per frame).
+FLICKER_RATE = 0.1
+#: A patch's brightness is allowed to differ from what the floor followed before it predicts by
+#: the model's ``brightness`` (slow exposure and light drift, always) plus what the floor shows
+#: now from frame to frame (mains flicker beating with the frame rate): the latter rounded up to
+#: this step, so the decider's metrics are computed for a few levels only.
+FLICKER_STEP = 0.005
+#: The flicker allowance never exceeds this (relative): beyond it nothing pale can be read anyway.
+MAX_FLICKER = 0.15
+#: Between the patch's edge and the band's far side the band reads the patch mixed with the floor
+#: as the band sees it: floor with the tape in it, which darkens the band's plain reading by the
+#: tape's share of the band (at most this, a wide tape under a narrow view).
+MAX_BAND_TAPE_SHARE = 0.5
+
+
+class FlickerMeter:
+    """How much the picture's brightness jumps from frame to frame now, measured on clean floor frames.
+
+    Mains flicker under fluorescent tubes beats with the frame rate, so consecutive frames differ
+    in brightness by up to twice the flicker's amplitude; on a patch no floor is in view to
+    normalise that away. The meter follows the mean square of the relative change of the colour
+    band's plain reading between consecutive clean frames (no patch anywhere in view); the
+    allowance is its frame-to-frame standard deviation over sqrt(2), the brightness's own.
+    Pure: readings in, an allowance out. The calibration lap and the runs use the same meter.
+    """
+
+    def __init__(self, rate: float = FLICKER_RATE) -> None:
+        self.rate = float(rate)
+        self.mean_square = 0.0
+        self.readings = 0
+        self.plain = 1.0  # the band's clean reading, normalised grey (floor 1, less the tape's share)
+        self._plain_readings = 0
+        self._previous: float | None = None
+
+    def observe(self, rgb: np.ndarray, y: np.ndarray | None = None) -> None:
+        """A clean floor frame's colour band reading (raw RGB; ``y`` normalised, if known)."""
+        if y is not None and np.all(np.isfinite(y)):
+            g = min(1.0, max(1.0 - MAX_BAND_TAPE_SHARE, float(np.mean(y))))
+            self.plain = g if self._plain_readings == 0 else self.plain + self.rate * (g - self.plain)
+            self._plain_readings += 1
+        level = float(np.mean(rgb))
+        if self._previous is not None and self._previous > 1.0 and level > 1.0:
+            change = (level / self._previous - 1.0) ** 2
+            if self.readings == 0:
+                self.mean_square = change
+            else:
+                self.mean_square += self.rate * (change - self.mean_square)
+            self.readings += 1
+        self._previous = level
+
+    def interrupt(self) -> None:
+        """A frame that was not clean floor: the next clean one has no predecessor to compare with."""
+        self._previous = None
+
+    @property
+    def flicker(self) -> float:
+        """The brightness's frame-to-frame standard deviation (relative), rounded up to FLICKER_STEP."""
+        sd = min(MAX_FLICKER, math.sqrt(max(self.mean_square, 0.0) / 2.0))
+        return math.ceil(sd / FLICKER_STEP - 1e-9) * FLICKER_STEP
+
+
 class ColourDecider:
     """The decision rule on normalised readings (no tracking state)."""
 
@@ -83,21 +145,32 @@ class ColourDecider:
         # a patch reading x scaled by (1 + e) moves by e * x / (floor - line) = e * (y + line / (floor - line))
         tape = np.asarray(model.line_rgb, dtype=np.float64)
         lam = tape / np.maximum(np.asarray(model.floor_rgb, dtype=np.float64) - tape, MIN_SPAN)
-        lam = np.where(np.isfinite(lam), lam, 0.0)
-        whitens = []
-        for c, m in zip(model.classes.values(), means):
-            d = m + lam
-            cov = c.cov + model.spread**2 * np.eye(3) + model.brightness**2 * np.outer(d, d)
-            vals, vecs = np.linalg.eigh((cov + cov.T) / 2.0)
-            whitens.append(vecs @ np.diag(1.0 / np.sqrt(np.maximum(vals, 1e-12))) @ vecs.T)
+        self._lam = np.where(np.isfinite(lam), lam, 0.0)
         self._means = means
-        self._whiten = np.array(whitens).reshape(-1, 3, 3)  # (K, 3, 3): y -> class k's standard units
-        # every class's metric applied to every mean, the floor and the grey line's ends
-        self._w_means = np.einsum("kij,qj->kqi", self._whiten, means)  # (K, K, 3)
-        self._w_floor = self._whiten @ np.ones(3)  # (K, 3)
-        self._w_dark = self._whiten @ np.full(3, GREY_RANGE[0])
-        self._w_bright = self._whiten @ np.full(3, GREY_RANGE[1])
+        self._metrics: dict[float, tuple[np.ndarray, ...]] = {}
         self._zero = np.zeros(3)
+        self._use(0.0)
+
+    def _use(self, flicker: float) -> None:
+        """Every class's metric with ``flicker`` (relative brightness sd) on top of the model's allowance."""
+        key = round(float(flicker), 6)
+        if key not in self._metrics:
+            model, means = self.model, self._means
+            brightness2 = model.brightness**2 + key**2
+            whitens = []
+            for c, m in zip(model.classes.values(), means):
+                d = m + self._lam
+                cov = c.cov + model.spread**2 * np.eye(3) + brightness2 * np.outer(d, d)
+                vals, vecs = np.linalg.eigh((cov + cov.T) / 2.0)
+                whitens.append(vecs @ np.diag(1.0 / np.sqrt(np.maximum(vals, 1e-12))) @ vecs.T)
+            whiten = np.array(whitens).reshape(-1, 3, 3)  # (K, 3, 3): y -> class k's standard units
+            # every class's metric applied to every mean, the floor, the band's darkest plain reading
+            # and the grey line's ends
+            self._metrics[key] = (whiten, np.einsum("kij,qj->kqi", whiten, means), whiten @ np.ones(3),
+                                  whiten @ np.full(3, 1.0 - MAX_BAND_TAPE_SHARE),
+                                  whiten @ np.full(3, GREY_RANGE[0]), whiten @ np.full(3, GREY_RANGE[1]))
+        (self._whiten, self._w_means, self._w_floor, self._w_band, self._w_dark,
+         self._w_bright) = self._metrics[key]
 
     def own_distances(self, y: np.ndarray) -> np.ndarray:
         """Mahalanobis distance of ``y`` to every class, in that class's metric."""
@@ -106,11 +179,16 @@ class ColourDecider:
     def own_distance(self, y: np.ndarray, i: int) -> float:
         return float(np.linalg.norm(self._whiten[i] @ (np.asarray(y, dtype=np.float64) - self._means[i])))
 
-    def alternative(self, y: np.ndarray, k: int, *, on_patch: bool = False) -> float:
+    def alternative(self, y: np.ndarray, k: int, *, on_patch: bool = False, covered: bool = False,
+                    plain: float = 1.0 - MAX_BAND_TAPE_SHARE) -> float:
         """In class k's metric: the distance to the nearest explanation without k.
 
         ``on_patch``: the patch detector saw a patch, so grey brighter than the floor or darker
         than the tape is no explanation (a pale near-grey patch); floor-tape mixtures still are.
+        Another colour q explains the reading by itself or, while the band straddles q's edge, as
+        q mixed with what the band reads off the patch: floor with the tape in it (``plain``,
+        normalised grey, the band's clean reading now). ``covered``: the patch detector saw the
+        patch over the band and beyond it, so no edge is in the band and only q itself counts.
         """
         w = self._whiten[k] @ y
         if on_patch:
@@ -119,12 +197,20 @@ class ColourDecider:
             best = _segment_distance(w, self._w_dark[k], self._w_bright[k])
         for q in range(len(self.names)):
             if q != k:
-                best = min(best, _triangle_distance(w, self._w_means[k, q], self._w_floor[k], self._zero))
+                if covered:  # the band is all patch: no edge in it, only the other colour itself
+                    best = min(best, float(np.linalg.norm(w - self._w_means[k, q])))
+                else:
+                    best = min(best, _triangle_distance(w, self._w_means[k, q], self._w_floor[k],
+                                                        plain * self._w_floor[k]))
         return best
 
-    def decide(self, y: np.ndarray, *, on_patch: bool | None = None) -> CalibratedClassification:
+    def decide(self, y: np.ndarray, *, on_patch: bool | None = None, flicker: float = 0.0, covered: bool = False,
+               plain: float = 1.0 - MAX_BAND_TAPE_SHARE) -> CalibratedClassification:
         """The colour of normalised reading ``y``. ``on_patch``: the patch detector's verdict
-        (False: nothing, whatever the reading; None: no detector, judge by the reading alone)."""
+        (False: nothing, whatever the reading; None: no detector, judge by the reading alone);
+        ``flicker``: the frame-to-frame brightness change the floor shows now (:class:`FlickerMeter`);
+        ``covered`` and ``plain``: see :meth:`alternative`."""
+        self._use(flicker)
         y = np.asarray(y, dtype=np.float64)
         own = self.own_distances(y)
         patchiness = presence(y)
@@ -138,7 +224,8 @@ class ColourDecider:
         for k in np.argsort(own):
             if own[k] > self.gate:
                 break
-            alt = self.alternative(y, int(k), on_patch=bool(on_patch))
+            alt = self.alternative(y, int(k), on_patch=bool(on_patch), covered=bool(on_patch) and covered,
+                                   plain=plain)
             if alt - own[k] >= self.margin:
                 return CalibratedClassification(self.names[k], float(own[k]), alt, self.names[k], patchiness,
                                                 fit, True)
@@ -157,15 +244,22 @@ class CalibratedClassifier:
         self.decider = ColourDecider(model, gate=gate, margin=margin)
         self.background = Background(model.floor_rgb, model.line_rgb, rate, track=track)
         self.fit = CalibrationFit(model.read_share, self.background, source=source)
+        self.flicker = FlickerMeter()
         self.last: CalibratedClassification | None = None
         self._unadapted = False  # classified since the last adapt() without adapting
+        self._rgb: np.ndarray | None = None  # the last reading classified
 
-    def classify_detail(self, rgb: np.ndarray, *, on_patch: bool | None = None) -> CalibratedClassification:
-        """``on_patch``: the patch detector's verdict (:mod:`perception.patches`), None without one."""
+    def classify_detail(self, rgb: np.ndarray, *, on_patch: bool | None = None,
+                        covered: bool = False) -> CalibratedClassification:
+        """``on_patch``: the patch detector's verdict (:mod:`perception.patches`), None without one;
+        ``covered``: the detector saw the patch over the whole band and beyond (no edge in it)."""
         if self._unadapted:
             self.background.interrupt()  # the previous frame was not background
+            self.flicker.interrupt()
         self._unadapted = True
-        self.last = self.decider.decide(self.background.normalise(rgb), on_patch=on_patch)
+        self._rgb = np.asarray(rgb, dtype=np.float64)
+        self.last = self.decider.decide(self.background.normalise(rgb), on_patch=on_patch,
+                                        flicker=self.flicker.flicker, covered=covered, plain=self.flicker.plain)
         return self.last
 
     def classify(self, rgb: np.ndarray, *, on_patch: bool | None = None) -> str:
@@ -173,6 +267,10 @@ class CalibratedClassifier:
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor and tape colours."""
+        if self._unadapted and self._rgb is not None:
+            self.flicker.observe(self._rgb, self.background.normalise(self._rgb))  # this frame's reading: clean floor
+        else:
+            self.flicker.interrupt()
         self._unadapted = False
         self.background.observe(image, reading, line_cfg, line)
 

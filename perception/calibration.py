@@ -28,6 +28,7 @@ from perception.calibrated import (
     ClassModel,
     ColourDecider,
     ColourModel,
+    FlickerMeter,
 )
 from perception.colour import NOTHING
 from perception.normalise import MIN_SPAN, PRESENCE_THRESHOLD, normalise, presence
@@ -44,7 +45,7 @@ GATE_FACTOR = 1.5
 MARGIN = 1.5
 #: Frame-to-frame brightness change allowed on a patch (relative): mains flicker and
 #: exposure jitter, which the floor followed between patches cannot normalise away.
-BRIGHTNESS = 0.06
+BRIGHTNESS = 0.02
 #: Share of each patch episode, at both ends, left out of the class models (edges).
 TRIM = 0.2
 #: Episodes shorter than this are specks; gaps up to MAX_GAP frames inside one are bridged.
@@ -67,6 +68,8 @@ class LapFrame:
     line: np.ndarray
     true_office: int | None = None  # the simulator's ground truth, when there is one
     patch: bool | None = None  # the patch detector's verdict (None: judge by the reading's presence)
+    clean: bool | None = None  # nothing but floor and tape in view: the floor was followed (None: not known)
+    covered: bool = False  # the patch detector saw the patch over the band and beyond (no edge in the band)
 
 
 @dataclass
@@ -375,14 +378,45 @@ def _hue_mismatch(y: np.ndarray, name: str) -> str | None:
 
 
 def fit_classes(episodes: list[Episode], y: np.ndarray, names: Sequence[str]) -> dict[str, ClassModel]:
-    """Mean and covariance of each colour's normalised readings from the middle of its patches."""
+    """Mean and covariance of each colour's normalised readings from the middle of its patches.
+
+    The covariance is what a run's reading of the colour may differ by: how its patches differ
+    from one another (the covariance of their medians: light, exposure and floor tracking from
+    one patch to the next) plus how one patch's frames scatter, taken from the patch that
+    scatters least but one (the median patch by trace). Not the pooled scatter of all frames: a
+    patch crossed under flickering light scatters along its brightness many times more than the
+    rest, and pooled it would make the colour's metric blind to brightness on every patch; the
+    flicker seen now is allowed for at decision time instead (:class:`~perception.calibrated.FlickerMeter`).
+    """
     out = {}
     for name in names:
-        idx = [i for e in episodes if e.label == name for i in e.interior]
+        eps = [e for e in episodes if e.label == name]
+        idx = [i for e in eps for i in e.interior]
         samples = y[idx]
-        cov = np.cov(samples, rowvar=False) if len(samples) >= 3 else np.zeros((3, 3))
-        out[name] = ClassModel(samples.mean(axis=0), np.atleast_2d(cov), len(samples),
-                               sum(1 for e in episodes if e.label == name))
+        within = [np.cov(y[list(e.interior)], rowvar=False) for e in eps if len(e.interior) >= 3]
+        if within:
+            within.sort(key=lambda c: float(np.trace(c)))
+            cov = within[(len(within) - 1) // 2].copy()
+            if len(eps) >= 2:
+                medians = np.array([np.median(y[list(e.interior)], axis=0) for e in eps if len(e.interior)])
+                cov += np.cov(medians, rowvar=False) if len(medians) >= 2 else 0.0
+        else:
+            cov = np.cov(samples, rowvar=False) if len(samples) >= 3 else np.zeros((3, 3))
+        out[name] = ClassModel(samples.mean(axis=0), np.atleast_2d(cov), len(samples), len(eps))
+    return out
+
+
+def flicker_per_frame(frames: Sequence[LapFrame], y: np.ndarray) -> list[tuple[float, float]]:
+    """(flicker allowance, band's clean reading) each frame is decided with: the
+    :class:`FlickerMeter` as the run keeps it (fed the clean floor frames before it)."""
+    meter = FlickerMeter()
+    out = []
+    for f, v in zip(frames, y):
+        out.append((meter.flicker, meter.plain))
+        if f.clean:
+            meter.observe(f.rgb, v)
+        else:
+            meter.interrupt()
     return out
 
 
@@ -404,10 +438,16 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     classes = fit_classes(episodes, y, names)
     provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN, 1.0, BRIGHTNESS)
     decider = ColourDecider(provisional)
-    own = [decider.own_distance(y[i], names.index(e.label)) for e in episodes for i in e.interior]
+    meters = flicker_per_frame(frames, y)
+    own = []
+    for e in episodes:
+        for i in e.interior:
+            decider.decide(y[i], on_patch=True, flicker=meters[i][0])  # selects frame i's metric
+            own.append(decider.own_distance(y[i], names.index(e.label)))
     gate = max(MIN_GATE, GATE_FACTOR * float(np.percentile(own, 99))) if own else MIN_GATE
     decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN, 1.0, BRIGHTNESS))
-    decisions = [decider.decide(v, on_patch=d) for v, d in zip(y, detected)]
+    decisions = [decider.decide(v, on_patch=f.patch, flicker=k, covered=f.covered, plain=g)
+                 for v, f, (k, g) in zip(y, frames, meters)]
     patchy = [c for c, d in zip(decisions, detected) if (c.presence >= PRESENCE_THRESHOLD if d is None else d)]
     read_share = sum(d.colour != NOTHING for d in patchy) / len(patchy) if patchy else 1.0
     model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share, BRIGHTNESS)

@@ -42,9 +42,11 @@ class LapReader:
         primed = bg.floor_readings > 0 and bg.line_readings > 0
         seen = self.patches.observe(image)
         patchy = primed and seen.patch
+        clean = not seen.in_view and not on_patch and self.line.found  # floor and tape only: followed
         if primed:
-            self.frames.append(LapFrame(stamp, rgb, bg.floor.copy(), bg.line.copy(), true_office, patchy))
-        if not seen.in_view and not on_patch and self.line.found:
+            self.frames.append(LapFrame(stamp, rgb, bg.floor.copy(), bg.line.copy(), true_office, patchy, clean,
+                                        patchy and seen.covered))
+        if clean:
             bg.observe(image, self.colour_cfg, self.line_cfg, self.line)
             self.patches.learn_floor()
         else:

@@ -80,6 +80,7 @@ class PatchReading:
     in_view: bool  # some strip is patch-like (a patch entering or leaving, or the band on one)
     step: bool  # every strip departs with the tape in view: the light changed, no patch
     strips: StripView | None = None
+    covered: bool = False  # on a patch that covers the band and a strip beyond it on both sides: no edge in the band
 
 
 def strip_profiles(image: np.ndarray, strips: int = STRIPS, step: int = STEP) -> np.ndarray:
@@ -169,7 +170,10 @@ class PatchDetector:
             self.active = False
         elif not self.active and not like.all():
             self.active = True  # entered: part of the view is still not patch (a light step changes it all)
-        self.last = PatchReading(self.active, share, bool(like.any()), step, view)
+        inside = np.flatnonzero(self.band_strips(len(like)))
+        around = like[max(0, int(inside[0]) - 1):int(inside[-1]) + 2]
+        self.last = PatchReading(self.active, share, bool(like.any()), step, view,
+                                 covered=self.active and bool(around.all()))
         return self.last
 
     def learn_floor(self) -> None:
