@@ -9,6 +9,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from perception.config import Band
+
 Positive = Annotated[float, Field(gt=0.0)]
 NonNegative = Annotated[float, Field(ge=0.0)]
 
@@ -53,6 +55,22 @@ class LostLine(Strict):
     )
 
 
+class LookAhead(Strict):
+    """Slow down where the camera sees the curve coming: the tape's bend between the line band and a band
+    nearer the top of the image (farther ahead on the floor)."""
+
+    band: Band = Field(Band(rows=[0.0, 0.2]), description="Image rows where the tape ahead is read "
+                       "(the course camera's [0.0, 0.2]: 0.17-0.19 m ahead of the axle; the line band is ~0.08 m).")
+    start_deg: NonNegative = Field(
+        4.0, description="No slow-down while the tape ahead bends less than this from the robot's heading "
+        "(a straight, with the controller's wobble)."
+    )
+    full_deg: Positive = Field(12.0, description="At this bend or more: curve_speed.")
+    curve_speed: Annotated[float, Field(gt=0.0, le=0.26)] = Field(
+        0.2, description="Speed on a curve the camera sees, m/s (linear in the bend from cruise_speed at start_deg)."
+    )
+
+
 class LineFollowing(Strict):
     controller: Controller = Field(description="The controller that turns line error into an angular command.")
     cruise_speed: Annotated[float, Field(gt=0.0, le=0.26)] = Field(description="Forward speed, m/s.")
@@ -71,6 +89,10 @@ class LineFollowing(Strict):
         "the course camera)."
     )
     lost_line: LostLine = Field(LostLine(), description="What to do when the line is not seen.")
+    look_ahead: LookAhead | None = Field(
+        None, description="'m' only: slow down before a curve the camera sees (the bend of the tape ahead); "
+        "none: cruise_speed everywhere (less slow_down)."
+    )
 
 
 class PatchDetection(Strict):
@@ -112,6 +134,12 @@ class Delivery(Strict):
     angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(description="Turn rate, rad/s.")
     turn_control: Literal["timed", "odometry"] = Field(
         "timed", description="'timed': angle/rate seconds; 'odometry': until the odometry heading is reached."
+    )
+    turn_decel: Positive | None = Field(
+        None, description="'odometry': brake to the goal heading at this angular deceleration, rad/s^2 (the rate "
+        "that still stops in the angle left: sqrt(2 decel angle)), so the turn runs at angular_speed until it "
+        "must brake; keep it under the robot's limit (the Waffle Pi's wheels: ~7 rad/s^2) for the motor lag. "
+        "None: slow down in proportion to the angle left (2.5 rad/s per rad)."
     )
     pause_s: NonNegative = Field(1.0, description="Pause facing the office.")
     depart_speed: NonNegative = Field(0.0, description="Speed after turning back, m/s.")

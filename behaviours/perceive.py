@@ -84,7 +84,7 @@ class Perceive(MissionBehaviour):
         rgb = read_colour(image, self.colour_cfg)
         self.patch = seen = self.patches.observe(image)  # patch or not: the colour-agnostic detector
         if isinstance(self.classifier, CalibratedClassifier):
-            detail = self.classifier.classify_detail(rgb, on_patch=seen.patch)
+            detail = self.classifier.classify_detail(rgb, on_patch=seen.patch, covered=seen.covered)
         else:
             detail = self.classifier.classify_detail(rgb)
         colour = detail.colour if seen.patch else NOTHING  # the classifier only names the patch's colour
