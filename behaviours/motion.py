@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import py_trees
 
 from behaviours.base import MissionBehaviour
@@ -17,7 +18,7 @@ from hal.base import Odometry
 from hal.camera_model import CameraModel
 from hal.config import CameraDevice
 from perception.config import Band, LineDetector
-from perception.line import band_rows
+from perception.line import band_rows, detect_line
 
 Status = py_trees.common.Status
 
@@ -46,13 +47,17 @@ class FollowLine(MissionBehaviour):
     moves = True
 
     def __init__(self, name: str, cfg: LineFollowing, camera: CameraModel | None = None,
-                 band: Band | None = None) -> None:
+                 band: Band | None = None, line: LineDetector | None = None) -> None:
         super().__init__(name)
         self.cfg = cfg
         # error 'm': the line's floor point through this camera (default: robot.camera's default, the
         # course camera) at the middle row of the line band (default: perception.line's default)
         self.camera = camera if camera is not None else CameraModel.from_device(CameraDevice())
-        self.band = band if band is not None else LineDetector().band
+        self.band = band if band is not None else (line.band if line is not None else LineDetector().band)
+        # look_ahead: the mission's line detector (perception.line) on the look-ahead band
+        ahead = cfg.look_ahead
+        self._ahead_cfg = None if ahead is None else (line or LineDetector()).model_copy(update={"band": ahead.band})
+        self.bend_deg: float | None = None  # look_ahead: the tape's bend ahead on the newest frame (None: not seen)
         self._integral = 0.0
         self._last_error: float | None = None
         self._last_time: float | None = None
@@ -101,9 +106,38 @@ class FollowLine(MissionBehaviour):
         self._last_error, self._last_time = error, now
         angular = max(-c.max_angular, min(c.max_angular, angular))
         speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / full_scale))
+        if self._ahead_cfg is not None and state.frame is not None:
+            speed = min(speed, self._curve_speed(state.frame.image, line.position_px))
         self.hal.command(speed, angular)
         self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING
+
+    def _curve_speed(self, image: np.ndarray, near_px: float) -> float:
+        """look_ahead: the speed for the bend of the tape between the line band and the look-ahead band
+        (the angle of the floor chord between the two line points from the robot's heading); cruise_speed
+        when the tape ahead is not seen (a patch ahead hides it) or bends less than start_deg."""
+        ahead = self.cfg.look_ahead
+        assert ahead is not None and self._ahead_cfg is not None
+        far = detect_line(image, self._ahead_cfg)
+        self.bend_deg = None
+        if not far.found or far.position_px is None:
+            return self.cfg.cruise_speed
+        h, w = image.shape[:2]
+        near_pt = self._floor(near_px, w, h, self.band)
+        far_pt = self._floor(far.position_px, w, h, ahead.band)
+        if near_pt is None or far_pt is None or far_pt[0] <= near_pt[0]:
+            return self.cfg.cruise_speed
+        self.bend_deg = bend = abs(math.degrees(math.atan2(far_pt[1] - near_pt[1], far_pt[0] - near_pt[0])))
+        share = min(1.0, max(0.0, (bend - ahead.start_deg) / max(ahead.full_deg - ahead.start_deg, 1e-9)))
+        return self.cfg.cruise_speed + share * (min(ahead.curve_speed, self.cfg.cruise_speed) - self.cfg.cruise_speed)
+
+    def _floor(self, position_px: float, width: int, height: int, band: Band) -> tuple[float, float] | None:
+        """(ahead, left) metres of the image column ``position_px`` at the middle row of ``band``."""
+        rows = band_rows(height, band)
+        scale = self.camera.width / width
+        v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
+        ahead, left = self.camera.floor_point(position_px * scale, v)
+        return None if ahead != ahead or left != left else (ahead, left)
 
     def _error(self, position_px: float, width: int, height: int) -> tuple[float, float]:
         """(line error, full-scale error): image columns from the set-point, or metres on the floor
@@ -168,18 +202,30 @@ class OdometryTurn(MissionBehaviour):
     """Turn in place to ``offset_rad`` from the heading at the start of the current delivery.
 
     Turning back to offset 0 cancels whatever the first turn got wrong. Slows down near the
-    goal so the motor lag does not overshoot; gives up after three times the nominal time.
+    goal so the motor lag does not overshoot (``decel``: at a constant deceleration, so the turn
+    holds its full rate until it must brake); gives up after three times the nominal time.
     """
 
     moves = True
     tolerance = math.radians(0.5)
+    #: ``decel``: how long the wheels take to follow a new command (the motor lag, ~0.1 s, and a tick)
+    lag_s = 0.1
 
-    def __init__(self, name: str, offset_rad: float, rate: float) -> None:
+    def __init__(self, name: str, offset_rad: float, rate: float, decel: float | None = None) -> None:
         super().__init__(name)
         self.offset_rad = offset_rad
         self.rate = abs(rate)
+        self.decel = decel  # rad/s^2 (delivery.turn_decel); None: the proportional slow-down
         self._start = 0.0
         self._goal = 0.0
+        self._last: Odometry | None = None
+
+    def _rate(self, odo: Odometry) -> float:
+        """The turn rate odometry measured since the last tick, rad/s (0 on the first)."""
+        last, self._last = self._last, odo
+        if last is None or odo.stamp <= last.stamp:
+            return 0.0
+        return wrap_angle(odo.theta - last.theta) / (odo.stamp - last.stamp)
 
     def initialise(self) -> None:
         odo = self.hal.odometry()
@@ -191,6 +237,7 @@ class OdometryTurn(MissionBehaviour):
         base = pending.heading0 if pending is not None and pending.heading0 is not None else odo.theta
         self._goal = base + self.offset_rad
         self._start = self.hal.now()
+        self._last = None
 
     def update(self) -> Status:
         odo = self.hal.odometry()
@@ -204,7 +251,13 @@ class OdometryTurn(MissionBehaviour):
             self.hal.stop()
             self.state.event(self.hal.now(), "turn_timeout", error_deg=math.degrees(error))
             return Status.SUCCESS
-        speed = min(self.rate, max(0.05, 2.5 * abs(error)))
+        if self.decel is not None:  # the fastest rate that still brakes to a stop in the angle left ...
+            turning = self._rate(odo)
+            # ... once the wheels have caught up with the command (the angle the lag still turns is gone)
+            left = max(0.0, abs(error) - max(0.0, math.copysign(1.0, error) * turning) * self.lag_s)
+            speed = min(self.rate, max(0.05, math.sqrt(2.0 * self.decel * left)))
+        else:
+            speed = min(self.rate, max(0.05, 2.5 * abs(error)))
         self.hal.command(0.0, math.copysign(speed, error))
         return Status.RUNNING
 

@@ -268,7 +268,7 @@ def _follow_line(name: str, cfg: LineFollowing, context: BuildContext) -> Follow
     robot, perception = getattr(context.sections, "robot", None), getattr(context.sections, "perception", None)
     camera = CameraModel.from_device(robot.camera) if robot is not None else None
     band = perception.line.band if perception is not None else None
-    return FollowLine(name, cfg, camera, band)
+    return FollowLine(name, cfg, camera, band, perception.line if perception is not None else None)
 
 
 register(NodeType("FollowLine", FollowLine, _follow_line, LineFollowing, "line_following",
@@ -296,7 +296,8 @@ register(NodeType("DriveFor", DriveFor, lambda n, p, c: DriveFor(n, p.speed, p.s
                   summary="drive straight for a time"))
 register(NodeType("TimedTurn", TimedTurn, lambda n, p, c: TimedTurn(n, math.radians(p.deg), p.rate), TurnParams,
                   summary="turn in place for angle / rate seconds"))
-register(NodeType("OdometryTurn", OdometryTurn, lambda n, p, c: OdometryTurn(n, math.radians(p.deg), p.rate),
+register(NodeType("OdometryTurn", OdometryTurn, lambda n, p, c: OdometryTurn(
+    n, math.radians(p.deg), p.rate, getattr(getattr(c.sections, "delivery", None), "turn_decel", None)),
                   TurnParams, reads=("pending",), writes=("pending", "events"),
                   summary="turn in place to an angle from the delivery's start heading"))
 

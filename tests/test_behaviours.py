@@ -153,3 +153,78 @@ def test_stale_camera_guard_stops_the_robot_and_resumes(sim_rig) -> None:
     assert any(v > 0.05 for _, v in after)
     kinds = [kind for _, kind, _ in rig.state.events]
     assert "guard_triggered" in kinds and "guard_cleared" in kinds
+
+
+# Issue 13 item 1: a lap near the physical limit.
+FAST = {"line_following": {"cruise_speed": 0.26}, "double_check": {"speed": 0.26}, "crossing": {"speed": 0.26},
+        "delivery": {"angular_speed": 1.82, "turn_decel": 6.0}}
+# Start 0.5 m before the lab loop's first curve (after office 3's patch), 1.65 m before office 4's patch
+BEFORE_THE_CURVE = {"map": {"start_before": 4}, "sim": {"start_offset_m": 1.65}}
+
+
+def _along(world, x: float, y: float) -> float:
+    """Distance along the tape (from the start) of the tape point nearest (x, y)."""
+    return float(world.path_s[int(np.argmin(np.hypot(world.path[:, 0] - x, world.path[:, 1] - y)))])
+
+
+def _curve_start(world) -> float:
+    """Where the tape first bends (curvature above 0.5 per metre), metres along it from the start."""
+    d = np.diff(world.path, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    curvature = np.abs(np.diff(heading)) / np.diff(world.path_s[: len(heading)])
+    return float(world.path_s[int(np.argmax(curvature > 0.5)) + 1])
+
+
+def _speeds_up_to_the_curve(sim_rig, look_ahead: dict | None) -> tuple[float, list[tuple[float, float]]]:
+    """The curve's start and (metres along the tape, forward command) per tick, following the line to it."""
+    lf = {**FAST["line_following"], **({"look_ahead": look_ahead} if look_ahead else {})}
+    rig = sim_rig(LAB, seed=1, overrides={**BEFORE_THE_CURVE, "line_following": lf})
+    curve = _curve_start(rig.world)
+    assert curve == pytest.approx(0.5, abs=0.05)
+    follow = FollowLine("Follow line", rig.mission.spec.line_following, line=rig.mission.spec.perception.line)
+    out = []
+
+    def at(r) -> bool:
+        p = r.hal.true_pose
+        out.append((_along(r.world, p.x, p.y), r.hal.last_command[0]))
+        return out[-1][0] > curve + 0.3
+
+    rig.run(follow, seconds=6.0, until=at, stop_on_completion=False)
+    assert rig.state.failure is None
+    return curve, out
+
+
+def test_line_following_slows_before_a_curve_the_camera_sees_and_cruises_on_the_straight(sim_rig) -> None:
+    look = {"start_deg": 4, "full_deg": 12, "curve_speed": 0.2}
+    at, fast = _speeds_up_to_the_curve(sim_rig, look)
+    straight = [v for s, v in fast if 0.15 < s < at - 0.25]
+    assert straight and min(straight) > 0.25  # the top speed on the straight: no slow-down there
+    # the axle still on the straight, the camera sees the bend: slowing, at curve_speed where the curve starts
+    before = [v for s, v in fast if at - 0.06 < s < at]
+    assert before and max(before) < 0.25
+    assert next(v for s, v in fast if s >= at) < 0.21
+    curve = [v for s, v in fast if at + 0.1 < s < at + 0.3]
+    assert curve and max(curve) <= 0.2 + 1e-9
+    # without look_ahead the robot meets the curve at the top speed (less the error slow-down)
+    _, blind = _speeds_up_to_the_curve(sim_rig, None)
+    assert min(v for s, v in blind if at - 0.1 < s < at) > 0.24
+
+
+def test_a_delivery_turn_runs_at_the_full_rate_and_brakes_at_the_set_deceleration(sim_rig) -> None:
+    from behaviours.motion import OdometryTurn
+
+    def turn(decel: float | None) -> tuple[float, float, float]:
+        rig = sim_rig(LAB, seed=1)
+        node = OdometryTurn("Turn", math.radians(90), 1.82, decel)
+        start, t0, rates = rig.hal.odometry().theta, rig.hal.now(), []
+        status = rig.run(node, seconds=5.0, until=lambda r: rates.append(r.hal._drive.body_velocity[1]) or False)
+        assert status == Status.SUCCESS
+        took = rig.hal.now() - t0
+        rig.run(DriveFor("Settle", 0.0, 0.5), seconds=1.0)  # the wheels coast to a stop
+        return took, math.degrees(wrap_angle(rig.hal.odometry().theta - start)), max(rates)
+
+    took, turned, top = turn(6.0)
+    assert top > 1.78  # the full rate (the drive's acceleration limit and motor lag get it there)
+    assert took < 1.3 and turned == pytest.approx(90.0, abs=1.0)
+    old_took, old_turned, _ = turn(None)  # the proportional slow-down creeps the last 25 degrees
+    assert old_took > took + 0.3 and old_turned == pytest.approx(90.0, abs=1.0)
