@@ -265,7 +265,7 @@ def _check_bands(spec: Mission, fail: Any) -> None:
             raise fail(f"expected top < bottom, got [{top}, {bottom}]", "perception", field, "band", "rows")
     sp = spec.line_following.setpoint_px
     width = (spec.sim.camera if spec.sim is not None else spec.robot.camera).width
-    if sp >= width:
+    if spec.line_following.error == "px" and sp >= width:  # 'm' steers on setpoint_m: no pixel set-point
         raise fail(f"setpoint {sp} is outside the {width}-pixel-wide image", "line_following", "setpoint_px")
 
 

@@ -196,3 +196,68 @@ def test_a_bad_sensor_mode_is_refused() -> None:
     assert CameraDevice(sensor_mode="1640:1232").sensor_mode == "1640:1232"
     with pytest.raises(CameraError):
         Capture("no-such-camera-source")
+
+
+# ------------------------------------------------------------ a delivery turn on a patch
+
+
+def _drive(rig, linear: float, angular: float, seconds: float) -> list[float]:
+    """Command, perceive, advance for ``seconds``; the patch detector's band share of each frame."""
+    end, shares = rig.hal.now() + seconds, []
+    while rig.hal.now() < end - 1e-9:
+        rig.hal.command(linear, angular)
+        rig.perceive.tick_once()
+        shares.append(rig.perceive.patch.band_share)
+        rig.hal.advance(rig.period)
+    return shares
+
+
+@pytest.mark.parametrize("pitch", [80.0, 90.0])
+def test_a_delivery_turn_that_swings_the_camera_off_the_patch_does_not_end_it(pitch: float) -> None:
+    """course-sim at 80-90 degrees sees a small floor area: a delivery turn made just inside a patch can
+    show the colour band floor with tape for a frame, and then the patch again. The band is still on
+    that patch; it used to count as a light step (a patch is entered only with floor in view), so the
+    patch ended, the crossing stopped, and the patch's far edge coming into view read as a new patch
+    (office 4 read twice: a re-localization and a lap more, 155 s instead of 72 s, seeds 1, 3, 9, 10 at
+    80 degrees and 7 at 90). Frames rendered through the real camera at poses of such a turn."""
+    from behaviours.registry import build
+    from behaviours.state import DeliveryRecord
+    from hal.sim.faults import centre_s, point_at
+    from missions.testing import SimRig
+
+    rig = SimRig.from_mission(LAB, seed=1, overrides={"robot": {"camera": {"preset": "course-sim",
+                                                                             "mount": {"pitch_deg": pitch}}}})
+    office = 4
+    rig.hal._drive.place(point_at(rig.world, centre_s(rig.world, office) - 1.2))
+    follow = build("FollowLine", "follow", rig.context)
+    rig.run(follow, seconds=10.0, until=lambda r: r.state.tracker.on_patch)  # followed the line onto the patch
+    assert rig.state.tracker.on_patch and rig.state.colour == rig.world.patches[office].colour
+
+    def at(pose: tuple[float, float, float], frames: int = 3) -> None:
+        rig.hal._drive.place(pose)
+        for _ in range(frames):
+            rig.hal.command(0.0, 0.0)
+            rig.perceive.tick_once()
+            rig.hal.advance(rig.period)
+
+    on_patch = point_at(rig.world, centre_s(rig.world, office) - 0.1)  # the whole view on the patch
+    at(on_patch)
+    assert rig.perceive.patch.patch
+    rig.state.pending = DeliveryRecord(office, 0.99, rig.hal.now(), office)  # the delivery turn
+    at(point_at(rig.world, centre_s(rig.world, office) - 0.6))  # the band swung onto floor and tape
+    assert rig.perceive.patch.band_share < 0.5
+    at(on_patch)  # and back
+    rig.state.pending = None
+    at(on_patch)
+    assert rig.perceive.patch.patch and rig.state.tracker.on_patch
+    assert rig.state.colour == rig.world.patches[office].colour
+
+
+def test_the_benchmark_resolution_runs_set_the_one_camera() -> None:
+    """benchmarks/suite/cost.py's resolution() set sim.camera.width, which is refused now (optics live under
+    robot.camera); lab.yaml's pixel set-point, unused with error 'm', was checked against a 160 px image."""
+    from benchmarks.suite import cost
+
+    result = cost.resolution(160, seconds=0.5)
+    assert (result["width"], result["height"]) == (160, 120)
+    assert result["failure"] is None and result["sim_s"] == pytest.approx(0.5)

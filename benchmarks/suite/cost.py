@@ -89,16 +89,20 @@ def offices(n: int, seconds: float, seed: int = 1) -> dict[str, Any]:
 
 
 def resolution(width: int, seconds: float, seed: int = 1) -> dict[str, Any]:
-    """lab.yaml with a ``width`` x 3/4 ``width`` camera; pixel gains, set-point and smoothing scaled with it."""
+    """lab.yaml with a ``width`` x 3/4 ``width`` camera (``robot.camera``: the same lens, more or fewer
+    pixels; the simulator renders it and perception reads through it). Line following in metres
+    (``error: m``) needs no new gains; in pixels, the gains and set-point are scaled with the width.
+    The line detector's smoothing is in pixels, so it is scaled either way."""
     base = load(VARIANTS["lab/generated"], 0).spec
-    k = width / base.sim.camera.width
-    c = base.line_following.controller
-    overrides = {
-        "sim": {"camera": {"width": width, "height": width * 3 // 4}},
-        "line_following": {"setpoint_px": base.line_following.setpoint_px * k,
-                           "controller": {"kp": c.kp / k, "kd": c.kd / k}},
+    k = width / base.robot.camera.width
+    follow = base.line_following
+    overrides: dict[str, Any] = {
+        "robot": {"camera": {"width": width, "height": width * 3 // 4}},
         "perception": {"line": {"smoothing_px": max(1, round(base.perception.line.smoothing_px * k))}},
     }
+    if follow.error == "px":
+        overrides["line_following"] = {"setpoint_px": follow.setpoint_px * k,
+                                       "controller": {"kp": follow.controller.kp / k, "kd": follow.controller.kd / k}}
     mission = load(VARIANTS["lab/generated"], 0, overrides)
     out = timed_loop(mission, open_backend(mission, name="sim", seed=seed, world=world_for(mission)), seconds)
     return {"width": width, "height": width * 3 // 4, **out, "peak_rss_mb": _peak_mb()}
