@@ -31,8 +31,10 @@ perception:
     method: robust        # sub-pixel, lost-line detection, ignores coloured (patch) pixels
     band: {rows: [0.8, 1.0]}
     smoothing_px: 9
-    min_contrast: 40      # the tape is 70-150 grey levels darker than the floor; a narrow, blurred tape under dim light
-                          # shows only ~40 (random labs: tests/test_random_lab_fixes.py); a patch fills the band, no dip
+    min_contrast: 25      # the tape is 70-150 grey levels darker than the floor; a narrow, blurred tape under dim light
+                          # shows only 27-40 (random labs: tests/test_random_lab_fixes.py); a patch fills the band, no dip;
+                          # a dip cut by the image's edge counts from 40 (perception.line.EDGE_MIN_CONTRAST: the floor
+                          # beside a pale patch brighter than it is one)
     max_chroma: 40        # floor and tape are grey (up to ~30 under a warm light); patches are not
   colour:
     band: {rows: [0.35, 0.65]}
@@ -54,10 +56,11 @@ localization:
     relocalize_mix: 0.5
 
 line_following:
-  controller: {kind: pd, kp: 0.008, kd: 0.0008, max_angular: 1.5}
+  error: m                # the line's sideways offset on the floor through robot.camera: these gains hold for any
+  controller: {kind: pd, kp: 30.5, kd: 3.05, max_angular: 1.5}   # lens and tilt (lab.yaml's; were 0.008, 0.0008 per px)
   cruise_speed: 0.18
-  setpoint_px: 320
-  slow_down: 0.5
+  setpoint_m: 0.0
+  slow_down: 0.5          # at full_scale_m (0.084 m) off the line
   lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found
     speed: 0.05
     timeout_s: 4.0

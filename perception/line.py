@@ -27,6 +27,11 @@ FLOOR_PERCENTILE = 90.0
 MIN_COLUMN_VALID = 0.25
 #: The line is lost when fewer than this fraction of the band's pixels are valid.
 MIN_BAND_VALID = 0.15
+#: A dark run cut by the image's left or right edge is one-sided: the floor seen beside a pale
+#: patch brighter than it (which sets the band's floor level) looks like one, 25-37 grey levels
+#: deep on the pale course lab. It is the line only from this contrast (a mission's min_contrast
+#: below it applies to dips with floor on both sides, e.g. a narrow blurred tape under dim light).
+EDGE_MIN_CONTRAST = 40.0
 #: The robust detector reads at most this many evenly spaced rows of the band: the tape
 #: runs across the rows, so more rows only average noise that is already small.
 MAX_BAND_ROWS = 24
@@ -182,6 +187,8 @@ def _robust_in_band(band: np.ndarray, cfg: LineDetector) -> LineObservation:
         return _lost(contrast, share)
     half = contrast / 2.0
     left, right = _region(profile, peak, half)
+    if (left == 0 or right == profile.size - 1) and contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST):
+        return _lost(contrast, share)  # cut by the image's edge: one-sided, maybe floor beside a pale patch
     # Weight by darkness above the half level: columns at the region's rounded edges then
     # carry ~no weight, so the centroid is not biased by where the edges fall.
     weights = profile[left : right + 1] - half

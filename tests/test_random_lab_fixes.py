@@ -36,8 +36,6 @@ def random_lab(seed: int):
     return mission, world, renderer, noise
 
 
-@pytest.mark.xfail(strict=True, reason="min_contrast 25 in lab_calibrated.yaml fixes this lab, but the course-lab "
-                   "palettes of tests/test_patches.py then drive the loop backwards from the start; kept at 40")
 def test_a_narrow_blurred_tape_under_dim_light_is_still_the_line() -> None:
     """Random lab 7: a 17 mm tape 94 grey levels darker than the floor, under the mission's cloudy
     light, shows a dip of only ~40 in the line band once the optics blur it; with min_contrast 40
@@ -56,3 +54,20 @@ def test_a_narrow_blurred_tape_under_dim_light_is_still_the_line() -> None:
 def _off_patch(world, pose) -> bool:
     """No patch within 0.35 m of the robot (the line band sees bare floor and tape)."""
     return all(np.hypot(pose[0] - p.centre_xy[0], pose[1] - p.centre_xy[1]) > 0.35 for p in world.patches)
+
+
+def test_the_floor_beside_a_pale_patch_brighter_than_it_is_not_the_line() -> None:
+    """The pale course lab at min_contrast 25: on a patch brighter than the floor the band's floor level is
+    the patch's, so the floor seen beside the patch, cut by the image's edge, is a one-sided dip of ~30
+    levels; the robot steered to it and drove the loop backwards. A dip cut by the edge counts from 40."""
+    from perception.config import LineDetector
+
+    cfg = LineDetector.model_validate({"method": "robust", "band": {"rows": [0.8, 1.0]}, "smoothing_px": 9,
+                                       "min_contrast": 25, "max_chroma": 40})
+    image = np.empty((480, 640, 3), np.uint8)
+    image[:] = (176, 184, 168)  # a near-grey green patch over the band (it hides the tape) ...
+    image[:, 560:] = (150, 146, 138)  # ... and the floor beside it, 30 levels darker, at the image's edge
+    assert not detect_line(image, cfg).found
+    image[:, 300:330] = (150, 146, 138)  # the same darkness with brighter pixels on both sides is the line
+    found = detect_line(image, cfg)
+    assert found.found and abs(found.position_px - 314.5) < 2
