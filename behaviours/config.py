@@ -89,6 +89,11 @@ class LineFollowing(Strict):
         "the course camera)."
     )
     lost_line: LostLine = Field(LostLine(), description="What to do when the line is not seen.")
+    hand_over: Literal["stop", "moving"] = Field(
+        "stop", description="When another behaviour takes the wheels from the line follower (a patch read): "
+        "'stop': zero them on the way out, for a tick; 'moving': leave them to the behaviour that has already "
+        "commanded them this tick (stopped only if none did), so a patch is read on the move."
+    )
     look_ahead: LookAhead | None = Field(
         None, description="'m' only: slow down before a curve the camera sees (the bend of the tape ahead); "
         "none: cruise_speed everywhere (less slow_down)."

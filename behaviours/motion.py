@@ -58,6 +58,7 @@ class FollowLine(MissionBehaviour):
         ahead = cfg.look_ahead
         self._ahead_cfg = None if ahead is None else (line or LineDetector()).model_copy(update={"band": ahead.band})
         self.bend_deg: float | None = None  # look_ahead: the tape's bend ahead on the newest frame (None: not seen)
+        self._sent: tuple[float, float] | None = None  # the command this leaf last sent (the HAL's own tuple)
         self._integral = 0.0
         self._last_error: float | None = None
         self._last_time: float | None = None
@@ -68,6 +69,20 @@ class FollowLine(MissionBehaviour):
         self._last_error = None
         self._last_time = None
         self._lost_since = None
+        self._sent = None
+
+    def terminate(self, new_status: Status) -> None:
+        """Pre-empted: stop the wheels, unless (hand_over 'moving') another leaf has commanded them since this
+        one's last command, in this tick: it drives now (a patch read on the move). Every command makes a new
+        tuple in ``hal.last_command``, so identity tells whose it is."""
+        if (self.cfg.hand_over == "moving" and new_status == Status.INVALID and self._hal is not None
+                and self._sent is not None and self._hal.last_command is not self._sent):
+            return
+        super().terminate(new_status)
+
+    def _command(self, linear: float, angular: float) -> None:
+        self.hal.command(linear, angular)
+        self._sent = self.hal.last_command
 
     def update(self) -> Status:
         state = self.state
@@ -83,7 +98,7 @@ class FollowLine(MissionBehaviour):
                 self.hal.stop()
                 state.failure = f"line lost for more than {self.cfg.lost_line.timeout_s:g} s"
                 return Status.FAILURE
-            self.hal.command(self.cfg.lost_line.speed, 0.0)
+            self._command(self.cfg.lost_line.speed, 0.0)
             self.feedback_message = "line lost: straight ahead"
             return Status.RUNNING
         if self._lost_since is not None:
@@ -108,7 +123,7 @@ class FollowLine(MissionBehaviour):
         speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / full_scale))
         if self._ahead_cfg is not None and state.frame is not None:
             speed = min(speed, self._curve_speed(state.frame.image, line.position_px))
-        self.hal.command(speed, angular)
+        self._command(speed, angular)
         self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING
 

@@ -4,8 +4,9 @@
 name: Lab mail round
 description: >
   The ROB301 12-office loop and targets 4, 6, 8, with sub-pixel line detection, a PD
-  controller at 0.18 m/s, floor-referenced nearest-colour classification, debounced patch
-  detection, a sharper Bayes model with a delivery guard, and odometry-closed delivery turns.
+  controller at the top speed (0.26 m/s; slower where the camera sees a curve), floor-referenced
+  nearest-colour classification, debounced patch detection read on the move, a sharper Bayes
+  model with a delivery guard, and odometry-closed delivery turns at the top rate.
 
 map:
   offices: [green, orange, green, yellow, blue, green, orange, yellow, blue, blue, orange, yellow]
@@ -64,7 +65,9 @@ line_following:
   # course camera (1 px = 0.262 mm on the floor there).
   error: m
   controller: {kind: pd, kp: 30.5, kd: 3.05, max_angular: 1.5}
-  cruise_speed: 0.18
+  cruise_speed: 0.26      # the top speed on straights
+  look_ahead: {start_deg: 4, full_deg: 12, curve_speed: 0.22}   # slower where the camera sees the tape bend
+  hand_over: moving        # a patch read takes the wheels on the move (no stop for a tick)
   setpoint_m: 0.0
   slow_down: 0.5          # at full_scale_m (0.084 m) off the line
   lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found
@@ -74,20 +77,21 @@ line_following:
 
 patch_detection: {enter_frames: 2, clear_frames: 3}
 
-double_check:
-  speed: 0.1
+double_check:           # on the move: no creep
+  speed: 0.26
   duration_s: 0.15
   readings: 3
 
 crossing:
   mode: until_clear
-  speed: 0.15
+  speed: 0.26
   max_distance_m: 1.0
   hold_heading: true
 
 delivery:
   turn_deg: 90
-  angular_speed: 1.2
+  angular_speed: 1.82     # the top rate, braking at turn_decel (rad/s^2) to the goal heading
+  turn_decel: 6.0
   turn_control: odometry  # turn back to the heading measured before the turn
   pause_s: 1.0
 

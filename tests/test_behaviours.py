@@ -177,7 +177,7 @@ def _curve_start(world) -> float:
 
 def _speeds_up_to_the_curve(sim_rig, look_ahead: dict | None) -> tuple[float, list[tuple[float, float]]]:
     """The curve's start and (metres along the tape, forward command) per tick, following the line to it."""
-    lf = {**FAST["line_following"], **({"look_ahead": look_ahead} if look_ahead else {})}
+    lf = {**FAST["line_following"], "look_ahead": look_ahead}  # None: none (lab.yaml has one)
     rig = sim_rig(LAB, seed=1, overrides={**BEFORE_THE_CURVE, "line_following": lf})
     curve = _curve_start(rig.world)
     assert curve == pytest.approx(0.5, abs=0.05)
@@ -228,3 +228,26 @@ def test_a_delivery_turn_runs_at_the_full_rate_and_brakes_at_the_set_deceleratio
     assert took < 1.3 and turned == pytest.approx(90.0, abs=1.0)
     old_took, old_turned, _ = turn(None)  # the proportional slow-down creeps the last 25 degrees
     assert old_took > took + 0.3 and old_turned == pytest.approx(90.0, abs=1.0)
+
+
+def test_lab_reads_and_double_checks_a_patch_on_the_move_and_crosses_it_at_the_top_speed(sim_rig) -> None:
+    """lab.yaml: no creep stop at a patch; the double-check's readings come at the top speed and are right."""
+    from behaviours.localize import DoubleCheck
+
+    rig = sim_rig(LAB, seed=3)
+    tree = compile_mission(rig.mission).root
+    rig.setup(tree)
+    check = next(n for n in tree.iterate() if isinstance(n, DoubleCheck))
+    cross = next(n for n in tree.iterate() if isinstance(n, CrossPatch))
+    reading, crossing = [], []
+
+    def watch(r) -> bool:
+        at = (r.hal.last_command[0], r.hal._drive.body_velocity[0])
+        (reading if check.status == Status.RUNNING else crossing if cross.status == Status.RUNNING else []).append(at)
+        return len(r.state.updates) >= 2 and cross.status != Status.RUNNING
+
+    rig.run(tree, seconds=20.0, stop_on_completion=False, until=watch)
+    assert [(u.reading, u.true_office) for u in rig.state.updates] == [("green", 0), ("orange", 1)]
+    # read twice at the top speed: no creep (the wheels still catching up from the line follower's pace)
+    assert len(reading) >= 6 and {v for v, _ in reading} == {0.26} and min(v for _, v in reading) > 0.19
+    assert len(crossing) >= 20 and {v for v, _ in crossing[5:]} == {0.26} and min(v for _, v in crossing[5:]) > 0.25

@@ -70,7 +70,7 @@ CASES = [
      "blue:   {blue: 0.80", r"localization\.measurement_model\.blue: p\(z \| blue\) must sum to 1"),
     ("negative probability", LAB.replace("[0.01, 0.03, 0.94, 0.02]", "[-0.01, 0.05, 0.94, 0.02]"),
      "[-0.01", r"localization\.state_model\.forward\.0: Input should be greater than or equal to 0"),
-    ("speed out of range", LAB.replace("cruise_speed: 0.18", "cruise_speed: 0.5"), "cruise_speed: 0.5",
+    ("speed out of range", LAB.replace("cruise_speed: 0.26", "cruise_speed: 0.5"), "cruise_speed: 0.5",
      r"line_following\.cruise_speed: Input should be less than or equal to 0\.26 \(got 0\.5\)"),
     ("yaml syntax error", LAB.replace("targets: [4, 6, 8]", "targets: [4, 6, 8"), "targets: [4, 6, 8",
      r"YAML syntax error"),

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+import yaml  # noqa: E402
 from logged_runs import lab_run  # noqa: E402
 
 from missions.commands.report import line_and_commands, summary_text  # noqa: E402
@@ -35,7 +36,7 @@ def test_the_line_error_is_drawn_for_line_following_ticks_only() -> None:
         found = np.array([p["line_found"] for p in log.messages(ch.PERCEPTION)], dtype=bool)
         active = _active_leaf_at(log, t)
         following = np.array([a == "Follow line" for a in active])
-        assert (found & ~following).sum() > 50, "the run should have crossings and delivery turns that see the tape"
+        assert (found & ~following).sum() > 25, "the run should have crossings and delivery turns that see the tape"
         assert {"Drive across", "Turn to office", "Double-check colour"} <= set(active)
         (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "line error (following)"]
         drawn = np.isfinite(np.asarray(line.get_ydata(), dtype=float))
@@ -74,7 +75,8 @@ def test_the_speed_profile_covers_the_run_and_tells_straights_curves_patches_and
     assert float(np.sum(profile.dt)) == pytest.approx(summary["sim_time_s"], abs=0.06)
     table = {name: (v, sec, m) for name, v, sec, m in speed_table(profile)}
     assert {"straight", "curve", "patch", "delivery"} <= set(table)
-    cruise = 0.18  # lab.yaml's line_following.cruise_speed: a straight is driven at it, a delivery turns in place
+    # a straight is driven at the logged mission's line_following.cruise_speed, a delivery turns in place
+    cruise = yaml.safe_load(log.start["mission_yaml"])["line_following"]["cruise_speed"]
     assert table["straight"][0] == pytest.approx(cruise, abs=0.015)
     assert table["delivery"][0] < 0.02 and table["delivery"][1] > 3 * 2 * math.radians(90) / 1.82
     # the delivery ticks are the Deliver branch's: each delivery decided starts one

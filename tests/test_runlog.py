@@ -76,7 +76,7 @@ def test_the_log_holds_what_the_robot_thought() -> None:
     per = log.messages(ch.PERCEPTION)
     assert {p["colour"] for p in per} >= {"nothing", "blue", "green", "yellow", "orange"}
     assert any(p["line_found"] and p["line_error_px"] is not None for p in per)
-    assert max(log.series(ch.CMD, "linear")) == pytest.approx(0.18, abs=1e-3)  # cruise speed
+    assert max(log.series(ch.CMD, "linear")) == pytest.approx(0.26, abs=1e-3)  # cruise speed
     final_belief = log.messages(ch.BELIEF)[-1]
     assert final_belief["delivered"] == [4, 6, 8] and final_belief["remaining"] == []
     snapshots = log.messages(ch.SNAPSHOT)

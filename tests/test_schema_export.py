@@ -40,7 +40,7 @@ def test_the_schema_accepts_the_shipped_missions(validator: jsonschema.Draft2020
 # (unknown colour, target not on the map, tables not summing to 1) need `mission check`.
 BROKEN = [
     ("typo key", LAB.replace("cruise_speed:", "cruise_sped:"), "cruise_sped"),
-    ("speed out of range", LAB.replace("cruise_speed: 0.18", "cruise_speed: 0.5"), "0.26"),
+    ("speed out of range", LAB.replace("cruise_speed: 0.26", "cruise_speed: 0.5"), "0.26"),
     ("negative probability", LAB.replace("[0.01, 0.03, 0.94, 0.02]", "[-0.01, 0.05, 0.94, 0.02]"), "-0.01"),
     ("unknown method", LAB.replace("method: nearest", "method: nearst"), ""),
     ("wrong type", LAB.replace("tick_hz: 20", "tick_hz: fast"), "fast"),

@@ -102,7 +102,7 @@ def test_bad_options_are_located_errors_naming_the_option(capsys: pytest.Capture
 
 def test_the_files_own_errors_keep_their_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text(Path(LAB).read_text().replace("cruise_speed: 0.18", "cruise_speed: fast"))
+    bad.write_text(Path(LAB).read_text().replace("cruise_speed: 0.26", "cruise_speed: fast"))
     assert mission_main(["sweep", str(bad), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:" in err and "line_following.cruise_speed" in err

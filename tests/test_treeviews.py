@@ -77,7 +77,7 @@ def test_xml_maps_memory_onto_bt_cpp_controls_and_carries_the_mission_settings()
     assert by_name["Deliver"].tag == "Sequence"  # memory=True: resumes the running child
     assert by_name["Camera stale?"].attrib["max_age_s"] == "0.3"
     follow = by_name["Follow line"].attrib
-    assert follow["cruise_speed"] == "0.18" and follow["controller_kind"] == "pd"
+    assert follow["cruise_speed"] == "0.26" and follow["controller_kind"] == "pd"
     # no value looks like a BT.CPP blackboard pointer ({key})
     assert not any(v.startswith("{") and v.endswith("}") for el in by_name.values() for v in el.attrib.values())
     model = {m.get("ID"): m for m in doc.find("TreeNodesModel")}
@@ -117,7 +117,7 @@ def test_dot_is_graphviz_text_with_every_node_and_edge() -> None:
 def test_leaf_ports_are_the_leaf_configuration() -> None:
     by_name = {n.name: n.behaviour for n in flatten(tree())}
     turn = {p.name: p.value for p in ports(by_name["Turn to office"])}
-    assert float(turn["deg"]) == 90.0 and turn["rate"] == "1.2"  # the node type's settings (behaviours/registry.py)
+    assert float(turn["deg"]) == 90.0 and turn["rate"] == "1.82"  # the node type's settings (behaviours/registry.py)
     assert ports(by_name["New patch?"]) == []
 
 
