@@ -245,6 +245,21 @@ def read_image(path: str | os.PathLike[str], budget: int, *, where: str = "", fi
         return None
 
 
+#: :func:`read_frame_file`'s problem for a file no decoder reads (the other problems are sizes).
+UNREADABLE = "not a readable image"
+
+
+def read_frame_file(path: str | os.PathLike[str]) -> "tuple[np.ndarray | None, str]":
+    """One frame of an image folder as (BGR image, ""), or (None, why it is refused: above
+    :data:`MAX_FRAME_PIXELS` from its header, or not readable). The camera's folder source and
+    ``mission calibrate --from FOLDER`` read frames this way and word the problem their own way."""
+    too_big_reason = check_file(path, MAX_FRAME_PIXELS)  # from the header, before decoding
+    if too_big_reason:
+        return None, too_big_reason
+    image = read_image(path, MAX_FRAME_PIXELS)
+    return image, ("" if image is not None else UNREADABLE)
+
+
 def decode_image(data: bytes, budget: int = MAX_FRAME_PIXELS) -> "np.ndarray | None":
     """An encoded image in memory as BGR, or None if it is not readable; ValueError (saying the
     limit) above ``budget`` pixels, from its header, before decoding."""

@@ -204,6 +204,22 @@ def test_an_image_folder_with_an_oversized_frame_fails_the_camera(tmp_path: Path
         camera.start()
 
 
+def test_a_frame_no_decoder_reads_is_named_by_the_camera_and_by_calibrate(tmp_path: Path) -> None:
+    """The camera's image folder and `mission calibrate --from FOLDER` read frames through one
+    helper (hal.image_limits.read_frame_file), so both name the file and say why."""
+    from hal.image_limits import UNREADABLE, read_frame_file
+    from missions.commands.calibrate import _images
+    from missions.errors import CalibrationError
+
+    broken = tmp_path / "0001.png"
+    broken.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 64)  # a PNG signature, then nothing readable
+    assert read_frame_file(broken) == (None, UNREADABLE)
+    with pytest.raises(CameraError, match=f"image {broken}: {UNREADABLE}"):
+        Capture(tmp_path, timeout_s=2.0).start()
+    with pytest.raises(CalibrationError, match=f"{broken}: {UNREADABLE}"):
+        list(_images(tmp_path, fps=10.0))
+
+
 # ------------------------------------------------------------------ run logs
 
 

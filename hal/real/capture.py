@@ -30,7 +30,7 @@ import numpy as np
 
 from hal.base import Frame
 from hal.errors import CameraError
-from hal.image_limits import MAX_FRAME_PIXELS, check_file, check_video, read_image
+from hal.image_limits import check_video, read_frame_file
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 
@@ -124,12 +124,9 @@ class _FolderReader:
             return False, None
         path = self.paths[self.index]
         self.index += 1
-        too_big = check_file(path, MAX_FRAME_PIXELS)  # from the header, before decoding
-        if too_big:
-            raise CameraError(f"camera: image {path}: {too_big}")
-        image = read_image(path, MAX_FRAME_PIXELS)
+        image, problem = read_frame_file(path)
         if image is None:
-            raise CameraError(f"camera: cannot read image {path}")
+            raise CameraError(f"camera: image {path}: {problem}")
         return True, image
 
     def release(self) -> None:

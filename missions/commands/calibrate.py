@@ -21,7 +21,7 @@ import py_trees
 from behaviours.record_lap import RecordLap
 from behaviours.state import PatchTracker
 from hal.base import Backend
-from hal.image_limits import MAX_FRAME_PIXELS, check_file, check_video, read_image
+from hal.image_limits import UNREADABLE, check_video, read_frame_file
 from hal.sim.config import Lighting
 from missions.calibration_file import calibration_data, write_calibration
 from missions.compiler import (
@@ -127,12 +127,9 @@ def _images(path: Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
         if not files:
             raise CalibrationError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)}) in the folder")
         for i, file in enumerate(files):
-            too_big = check_file(file, MAX_FRAME_PIXELS)  # from the header, before decoding
-            if too_big:
-                raise UsageError(f"{file}: {too_big}")
-            image = read_image(file, MAX_FRAME_PIXELS)
+            image, problem = read_frame_file(file)
             if image is None:
-                raise CalibrationError(f"{file}: not a readable image")
+                raise (CalibrationError if problem == UNREADABLE else UsageError)(f"{file}: {problem}")
             yield i / fps, cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
         return
     if not path.is_file():
