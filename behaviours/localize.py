@@ -13,6 +13,7 @@ from behaviours.state import DeliveryRecord, PatchUpdate
 from localization.bayes import CONTROLS
 from localization.config import Localization
 from localization.mismatch import MismatchDetector
+from localization.odometry import DistanceStep, SpacingModel
 from perception.colour import NOTHING
 
 Status = py_trees.common.Status
@@ -65,9 +66,10 @@ SEARCH_SHIFT = {-1: 0.2, 0: 0.4, 1: 0.4}
 class BayesUpdate(MissionBehaviour):
     """Predict with u, update with the checked colour; queue a delivery if confident at a target."""
 
-    def __init__(self, name: str, cfg: Localization) -> None:
+    def __init__(self, name: str, cfg: Localization, spacing: SpacingModel | None = None) -> None:
         super().__init__(name)
         self.cfg = cfg
+        self.spacing = spacing  # with localization.odometry: the spacing map and odometry error model
         self.detector: MismatchDetector | None = None
 
     def setup(self, **kwargs: Any) -> None:
@@ -83,10 +85,26 @@ class BayesUpdate(MissionBehaviour):
             return Status.FAILURE
         now = self.hal.now()
         filt = state.filter
-        filt.predict(CONTROLS[self.cfg.control])
-        if state.search_moved:  # a line search drove along the loop: maybe one office more, or one less
-            filt.shift_mix(SEARCH_SHIFT)
-            state.search_moved = False
+        u = CONTROLS[self.cfg.control]
+        odo = self.hal.odometry()
+        driven = None if odo is None else state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
+        step = self._distance_step(u, colour, driven)
+        if step is not None and step.not_an_office > self.cfg.odometry.not_an_office_above:  # type: ignore[union-attr]
+            filt.undo_predict()  # a stain between offices: the belief and the distance origin stay
+            state.not_an_office += 1
+            truth = self.hal.ground_truth()
+            state.event(now, "not_an_office", reading=colour, distance_m=round(step.distance, 4),
+                        probability=round(step.not_an_office, 6),
+                        true_office=truth.office_under_camera if truth is not None else None)
+            self.feedback_message = f"not an office ({colour}, {step.distance:.2f} m on)"
+            return Status.SUCCESS
+        state.not_an_office = 0
+        state.reading_distance = driven
+        if step is None:
+            filt.predict(u)
+            if state.search_moved:  # a line search drove along the loop: maybe one office more, or one less
+                filt.shift_mix(SEARCH_SHIFT)
+        state.search_moved = False
         verdict = self.detector.check(filt.predictive(), colour) if self.detector is not None else None
         filt.update(colour)
         if verdict is not None and verdict.mismatch and self.cfg.mismatch is not None:
@@ -98,8 +116,10 @@ class BayesUpdate(MissionBehaviour):
         update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
                              state.filter.belief.copy(), true_office)
         state.updates.append(update)
+        moved = {} if step is None else {"distance_m": round(step.distance, 4),
+                                          "passed": {k: round(p, 4) for k, p in step.passed.items() if p >= 1e-4}}
         state.event(now, "bayes_update", reading=colour, office=estimate.office,
-                    probability=estimate.probability, true_office=true_office)
+                    probability=estimate.probability, true_office=true_office, **moved)
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
         deliverable = (
             state.task_here(estimate.office) is not None
@@ -114,6 +134,20 @@ class BayesUpdate(MissionBehaviour):
             state.event(now, "delivery_started" if kind == "deliver" else "task_started", office=estimate.office,
                         confidence=estimate.probability, true_office=true_office, task=task, task_kind=kind)
         return Status.SUCCESS
+
+    def _distance_step(self, u: int, colour: str, driven: float | None) -> DistanceStep | None:
+        """Predict with the distance driven since the last accepted reading (None: colours alone, when
+        there is no spacing map, no odometry, no reading yet, or none since the robot was lifted)."""
+        state, odometry = self.state, self.cfg.odometry
+        if self.spacing is None or odometry is None or driven is None or state.reading_distance is None:
+            return None
+        if state.updates_at_lift is not None and state.updates_at_lift >= len(state.updates):
+            return None  # carried since the last reading: the distance says nothing about the loop
+        extra = odometry.search_sigma_m if state.search_moved else 0.0
+        step = state.filter.predict_distance(u, driven - state.reading_distance, self.spacing, colour,
+                                             extra_sigma_m=extra,
+                                             allow_not_an_office=state.not_an_office < odometry.max_not_an_office)
+        return step if step.informative else None
 
     def _agreeing_readings(self) -> int:
         """Readings the delivery guard counts: all of them, or those since the last mismatch,

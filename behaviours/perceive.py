@@ -63,6 +63,9 @@ class Perceive(MissionBehaviour):
         state = self.state
         latest = self.hal.latest_frame()
         now = self.hal.now()
+        odo = self.hal.odometry()
+        if odo is not None:  # the distance driven, every tick (localization.odometry)
+            state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
         fresh = latest is not None and latest.seq != self._last_seq
         if latest is not None and fresh:
             self._last_seq = latest.seq

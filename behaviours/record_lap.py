@@ -41,6 +41,9 @@ class RecordLap(MissionBehaviour):
         state = self.state
         frame = self.hal.latest_frame()
         now = self.hal.now()
+        odo = self.hal.odometry()
+        if odo is not None:  # the distance driven, as Perceive keeps it
+            state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
         state.frame = frame
         state.frame_age = float("inf") if frame is None else now - frame.stamp
         state.new_frame = frame is not None and frame.seq != self._last_seq

@@ -67,7 +67,9 @@ from behaviours.tasks import (
     TurnBy,
 )
 from hal.camera_model import CameraModel
+from hal.errors import ConfigError
 from localization.config import Localization
+from localization.odometry import SpacingModel
 
 Status = py_trees.common.Status
 
@@ -82,12 +84,14 @@ class BuildContext:
 
     ``sections`` is the validated mission (missions.schema.Mission: ``.perception``,
     ``.line_following``, ...); ``colour_spec`` the colour classifier's settings with any
-    calibration read; ``n_offices`` the map's size.
+    calibration read; ``n_offices`` the map's size; ``world_spacing_m`` the simulated world's
+    along-loop distance from each patch to the next, when the mission asks for it.
     """
 
     sections: Any
     colour_spec: Any = None
     n_offices: int = 0
+    world_spacing_m: tuple[float, ...] | None = None  # the simulated world's patch spacing (odometry spacing_m: world)
 
 
 @dataclass(frozen=True)
@@ -217,6 +221,26 @@ class RecordLapParams(_Params):
     rate: float = Field(0.05, gt=0.0, le=1.0, description="Floor and tape tracking rate.")
 
 
+def spacing_model(cfg: Localization, c: BuildContext) -> SpacingModel | None:
+    """The spacing map of ``localization.odometry`` (None without one: colours alone)."""
+    odo = cfg.odometry
+    if odo is None:
+        return None
+    n = c.n_offices
+    if odo.spacing_m == "world":
+        if c.world_spacing_m is None:
+            raise ConfigError("'world' takes the spacing from the simulated world, and there is none here: give "
+                              "the measured distances between patches", field="localization.odometry.spacing_m")
+        spacing = list(c.world_spacing_m)
+    else:
+        spacing = list(odo.spacing_m)
+        if len(spacing) != n:
+            raise ConfigError(f"expected {n} distances (one per office, the last back to the first), found "
+                              f"{len(spacing)}", field="localization.odometry.spacing_m")
+    return SpacingModel(spacing, sigma_floor_m=odo.sigma_floor_m, sigma_fraction=odo.sigma_fraction,
+                        not_an_office_prior=odo.not_an_office_prior)
+
+
 def _perceive(name: str, _: Any, c: BuildContext) -> Perceive:
     s = c.sections
     return Perceive(name, s.perception.line, s.perception.colour, c.colour_spec, safety=s.safety)
@@ -235,10 +259,10 @@ _PERCEIVED = (*_FRAME, "reading_rgb", "colour", "colour_distance", "colour_fit",
 # ------------------------------------------------------------ the node types
 
 register(NodeType("Perceive", Perceive, _perceive, reads=("pending", "searching", "lifted", "tracker"),
-                  writes=(*_PERCEIVED, "line_lost_crossing", "events"),
+                  writes=(*_PERCEIVED, "line_lost_crossing", "events", "odometer"),
                   summary="newest frame -> line position, colour class, patch episodes"))
 register(NodeType("RecordLap", RecordLap, _record_lap, RecordLapParams,
-                  reads=("tracker", "finished"), writes=(*_FRAME, "tracker", "finished", "failure", "events"),
+                  reads=("tracker", "finished"), writes=(*_FRAME, "tracker", "finished", "failure", "events", "odometer"),
                   summary="a calibration lap's Perceive: patches far from floor and tape, every frame recorded"))
 register(NodeType("CameraStale", CameraStale, lambda n, p, c: CameraStale(n, p.max_age_s), StaleParams,
                   defaults_from=lambda c: StaleParams(max_age_s=c.sections.safety.stale_frame_s),
@@ -284,9 +308,12 @@ register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p), Li
 register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNode(n, p), DoubleCheck, "double_check",
                   reads=("new_frame", "colour"), writes=("last_checked_colour", "tracker", "events"),
                   summary="creep, then a majority of fresh readings"))
-register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p), Localization, "localization",
-                  reads=("last_checked_colour", "search_moved", "updates_at_lift", "deliveries", "targets"),
-                  writes=("tracker", "filter", "search_moved", "updates", "pending", "tasks", "events"),
+register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p, spacing_model(p, c)), Localization,
+                  "localization",
+                  reads=("last_checked_colour", "search_moved", "updates_at_lift", "deliveries", "targets",
+                         "reading_distance", "not_an_office"),
+                  writes=("tracker", "filter", "search_moved", "updates", "pending", "tasks", "events", "odometer",
+                          "reading_distance", "not_an_office"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
                   writes=("pending", "deliveries", "tasks", "events"), summary="mark the pending delivery done"))

@@ -13,6 +13,7 @@ import numpy as np
 
 from hal.base import Frame, Odometry
 from localization.bayes import LoopBayesFilter
+from localization.odometry import Odometer
 from perception.colour import NOTHING
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
@@ -142,6 +143,9 @@ class MissionState:
     lifted: bool = False  # the IMU says the robot is off the floor (safety.lift)
     updates_at_lift: int | None = None  # len(updates) when it was last lifted (None: never lifted)
     search_moved: bool = False  # a line search drove along the loop since the last Bayes update
+    odometer: Odometer = field(default_factory=Odometer)  # distance driven (odometry), fed every tick
+    reading_distance: float | None = None  # odometer at the last patch reading used (localization.odometry)
+    not_an_office: int = 0  # readings in a row judged not an office (a stain) by the distance driven
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
     # localization and delivery

@@ -4,6 +4,7 @@ side by side in one run, on the generated lab world and on the floor-image world
     python benchmarks/run.py              # the full suite (54 min measured on 2 busy cores)
     python benchmarks/run.py --quick      # every section with small counts (about 10 min)
     python benchmarks/run.py --soak 40    # a longer fault soak
+    python benchmarks/run.py --sections faults --soak 50 --ablation-runs 20 --seed-soak 0   # just the soak
     python benchmarks/run.py --readme     # also put the tables into README.md
 
 Sections: missions (localization and deliveries over seeds and all start offices), laps (a
@@ -35,13 +36,14 @@ from benchmarks.suite.variants import VARIANTS  # noqa: E402
 
 DEFAULT_SPEED = {"seed": 0.03, "lab": 0.18}
 SPEEDS = {"seed": [0.03, 0.06, 0.10, 0.14, 0.18, 0.22, 0.26], "lab": [0.14, 0.18, 0.20, 0.22, 0.24, 0.26]}
-MISSION_S = {"seed": 370.0, "lab": 72.0}  # typical mission time, for placing soak faults
+MISSION_S = {"seed": 370.0, "lab": 48.5}  # typical mission time, for placing soak faults
 NO_MISMATCH = ("no mismatch test", {"localization": {"mismatch": None}})
 NO_LIFT = ("no lift guard", {"safety": {"lift": None}})
+NO_ODOMETRY = ("no odometry", {"localization": {"odometry": None}})
 #: The same fault runs with a recovery switched off: what each recovery is worth.
 ABLATIONS: dict[str, list[tuple[str, dict[str, Any]]]] = {
     "kidnaps": [NO_LIFT, ("no lift guard, no mismatch test", {**NO_LIFT[1], **NO_MISMATCH[1]})],
-    "missed_patches": [NO_MISMATCH], "false_patches": [NO_MISMATCH],
+    "missed_patches": [NO_ODOMETRY, NO_MISMATCH], "false_patches": [NO_ODOMETRY, NO_MISMATCH],
 }
 README_BEGIN, README_END = "<!-- benchmark:begin -->", "<!-- benchmark:end -->"
 
@@ -65,16 +67,20 @@ def plan(args: argparse.Namespace) -> dict[str, list[tuple[Callable[..., Any], d
             for seed in range(1, lap_seeds + 1):
                 tasks["laps"].append((runs.lap, {"variant": name, "seed": seed, "cruise_speed": speed}))
     soak = args.soak if args.soak is not None else (2 if quick else 8)
-    for fault in FAULTS:
+    ablation_runs = soak if args.ablation_runs is None else args.ablation_runs
+    seed_runs = max(1, soak // 4) if args.seed_soak is None else args.seed_soak
+    for fault in args.faults or FAULTS:
         for seed in range(1, soak + 1):
             spec = scenario(fault, seed, MISSION_S["lab"])
             tasks["faults"].append((runs.fault_run, {"variant": "lab/generated", "fault": fault, "seed": seed,
                                                      "spec": spec}))
-            for label, overrides in ABLATIONS.get(fault, []):
+            for label, overrides in ABLATIONS.get(fault, []) if seed <= ablation_runs else []:
+                if args.ablations is not None and label not in args.ablations:
+                    continue
                 tasks["faults"].append((runs.fault_run, {
                     "variant": "lab/generated", "fault": fault, "seed": seed, "spec": spec,
                     "overrides": overrides, "label": f"lab/generated, {label}"}))
-        for seed in range(1, max(1, soak // 4) + 1):
+        for seed in range(1, seed_runs + 1):
             tasks["faults"].append((runs.fault_run, {"variant": "seed/generated", "fault": fault, "seed": seed,
                                                      "spec": scenario(fault, seed, MISSION_S["seed"])}))
     sim_s = 15.0 if quick else 60.0
@@ -90,8 +96,9 @@ def _call(task: tuple[Callable[..., Any], dict[str, Any]]) -> Any:
 
 
 def run_tasks(tasks: list[tuple[Callable[..., Any], dict[str, Any]]], workers: int, fresh: bool,
-              label: str) -> list[Any]:
-    """Run in ``workers`` processes (``fresh``: a new process per task, for clean memory peaks)."""
+              label: str, partial: Path | None = None) -> list[Any]:
+    """Run in ``workers`` processes (``fresh``: a new process per task, for clean memory peaks);
+    with ``partial``, each result is also appended to that file (JSON lines) as it comes in."""
     results: list[Any] = []
     if not tasks:
         return results
@@ -100,6 +107,9 @@ def run_tasks(tasks: list[tuple[Callable[..., Any], dict[str, Any]]], workers: i
     with ctx.Pool(workers, maxtasksperchild=1 if fresh else None) as pool:
         for i, result in enumerate(pool.imap_unordered(_call, tasks), 1):
             results.append(result)
+            if partial is not None:
+                with partial.open("a") as f:
+                    f.write(json.dumps(result, default=str) + "\n")
             print(f"[{time.monotonic() - t0:6.0f} s] {label}: {i}/{len(tasks)}", file=sys.stderr, flush=True)
     return results
 
@@ -135,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="small counts for every section (about 10 min)")
     p.add_argument("--seeds", type=int, help="mission runs per method and world (default 100; --quick 12)")
     p.add_argument("--soak", type=int, help="fault runs per fault for lab.yaml (default 8; --quick 2)")
+    p.add_argument("--ablation-runs", type=int,
+                   help="of those, how many also run with a recovery switched off (default: all of them)")
+    p.add_argument("--faults", nargs="+", choices=FAULTS, help="soak only these faults, in this order (default all)")
+    p.add_argument("--ablations", nargs="*", help="only these switched-off recoveries (e.g. 'no odometry'; default all)")
+    p.add_argument("--seed-soak", type=int, help="fault runs per fault for seed.yaml (default a quarter of --soak)")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
     p.add_argument("--sections", nargs="+", default=["missions", "laps", "cost", "faults"],
                    choices=["missions", "laps", "cost", "faults"])
@@ -150,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     for section in ("missions", "laps", "faults"):
         if section in tasks:
             got = run_tasks(sorted(tasks[section], key=lambda t: t[1].get("variant", "").startswith("lab")),
-                            args.workers, False, section)
+                            args.workers, False, section, Path(args.out).with_suffix(f".{section}.jsonl"))
             raw[section] = [r for chunk in got for r in (chunk if isinstance(chunk, list) else [chunk])]
     if "cost" in tasks:  # one at a time, each in a fresh process: timings and memory peaks are its own
         got = run_tasks(tasks["cost"], 1, True, "cost")

@@ -1,8 +1,10 @@
 """Discrete Bayes filter over a closed loop of offices (a histogram filter on a ring).
 
 Pure numpy, no I/O. Predict is a circular convolution with the state model's offset
-kernel (one ``np.roll`` per offset: O(N) per step); update multiplies by the column of
-the measurement model for the reading and normalises. The belief never collapses to
+kernel (one ``np.roll`` per offset: O(N) per step), or, with a spacing map, the same kernel
+weighted by how well each offset fits the distance driven (:meth:`LoopBayesFilter.predict_distance`,
+localization/odometry.py); update multiplies by the column of the measurement model for the
+reading and normalises. The belief never collapses to
 zeros: if a reading is impossible under every state (a zero in the model) the filter
 keeps the predicted belief and counts the event.
 """
@@ -14,6 +16,8 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
+
+from localization.odometry import DistanceStep, SpacingModel, distance_step
 
 CONTROLS = {"backward": -1, "stay": 0, "forward": 1}
 
@@ -66,6 +70,7 @@ class LoopBayesFilter:
         self.updates = 0
         self.impossible_readings = 0
         self.last_evidence = 1.0
+        self._before_predict = self.belief.copy()
 
     # -- the filter -------------------------------------------------------------
 
@@ -82,6 +87,26 @@ class LoopBayesFilter:
             if p:
                 out += p * np.roll(self.belief, offset)
         self.belief = self._normalised(out)
+        return self.belief
+
+    def predict_distance(self, u: int, distance: float, model: SpacingModel, reading: str, *,
+                         extra_sigma_m: float = 0.0, allow_not_an_office: bool = True) -> DistanceStep:
+        """Predict with ``u`` and the distance driven since the last accepted reading
+        (:func:`localization.odometry.distance_step`). If the verdict is "not an office" the caller
+        should keep the belief it had: call :meth:`undo_predict`. If the distance fits nothing
+        (``informative`` False) the belief is unchanged: predict with :meth:`predict` instead."""
+        likelihood = self._likelihood[reading]
+        self._before_predict = self.belief.copy()
+        predicted, verdict = distance_step(self.belief, self._transition[u], model, distance, likelihood,
+                                           float(likelihood.mean()), extra_sigma_m=extra_sigma_m,
+                                           allow_not_an_office=allow_not_an_office)
+        if verdict.informative:  # else the belief is left as it was: predict with the controls alone
+            self.belief = predicted
+        return verdict
+
+    def undo_predict(self) -> np.ndarray:
+        """Back to the belief before the last :meth:`predict_distance` (the reading was not an office)."""
+        self.belief = self._before_predict.copy()
         return self.belief
 
     def shift_mix(self, weights: Mapping[int, float]) -> np.ndarray:

@@ -44,6 +44,44 @@ class Mismatch(Strict):
     )
 
 
+class Odometry(Strict):
+    """The distance driven between patches in the filter (localization/odometry.py).
+
+    With it, the prediction at each reading weighs how many offices the distance driven since
+    the last accepted reading covers on the spacing map (0, 1, 2: the state model's offsets),
+    and whether the reading is not an office at all (a stain): a missed patch is predicted and a
+    stain between offices is not counted. Off (colours alone) if the section is unset.
+    """
+
+    spacing_m: list[Annotated[float, Field(gt=0.0)]] | Literal["world"] = Field(
+        description="Along-loop distance from each office's patch to the next one's, metres, in map order "
+        "(the last to the first closes the loop), as measured on the floor; or 'world': the simulated "
+        "world's own patch positions (`sim.world`; for simulator runs)."
+    )
+    sigma_floor_m: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.04, description="Odometry error that does not grow with distance (where on the patch the reading "
+        "was taken), metres, one standard deviation."
+    )
+    sigma_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        0.04, description="Odometry error per metre driven (wheel slip, the axle cutting the corners the "
+        "camera follows), one standard deviation; added in quadrature to `sigma_floor_m`."
+    )
+    search_sigma_m: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        0.1, description="Further error, metres, when a line search drove the robot since the last reading."
+    )
+    not_an_office_prior: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(
+        0.02, description="Prior probability that a patch reading is not an office (a stain on the floor)."
+    )
+    not_an_office_above: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(
+        0.5, description="A reading whose posterior probability of not being an office is above this is not used: "
+        "belief and distance stay as the last office left them."
+    )
+    max_not_an_office: Annotated[int, Field(ge=1, le=10)] = Field(
+        2, description="After this many readings in a row judged not an office, the next one is used on its "
+        "colour alone (the odometry may have slipped, or the robot been carried)."
+    )
+
+
 class Localization(Strict):
     state_model: StateModel = Field(description="p(x_k+1 | x_k, u) for u in {-1, 0, +1}.")
     measurement_model: dict[str, dict[str, Probability]] | Literal["calibration"] = Field(
@@ -62,6 +100,9 @@ class Localization(Strict):
     min_updates: Annotated[int, Field(ge=0)] = Field(0, description="Deliver only after this many patch readings.")
     uniform_mix: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
         0.0, description="Mix this much uniform belief in after each update, so a wrong belief can recover."
+    )
+    odometry: Odometry | None = Field(
+        None, description="Use the distance driven between patches against a spacing map (off if unset: colours alone)."
     )
     mismatch: Mismatch | None = Field(
         None, description="Re-localize when a reading contradicts the belief, instead of delivering on it (off if unset)."

@@ -28,6 +28,7 @@ from behaviours.decorators import HalTimeout
 from behaviours.tasks import RETURN
 from behaviours.registry import BuildContext, build
 from behaviours.state import MissionState, PatchTracker, TaskRun
+from hal.sim.spacing import world_spacing
 from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
 from missions import trees
 from missions.errors import MissionError
@@ -77,7 +78,11 @@ def _seq(name: str, children: list[py_trees.behaviour.Behaviour], memory: bool) 
 
 def build_context(mission: LoadedMission) -> BuildContext:
     """What the registry configures nodes from: this mission's sections and colour classifier."""
-    return BuildContext(mission.spec, mission.colour_spec, mission.n_offices)
+    odometry = mission.spec.localization.odometry
+    spacing = None
+    if odometry is not None and odometry.spacing_m == "world" and mission.spec.sim is not None:
+        spacing = world_spacing(mission.n_offices, mission.spec.sim)  # localization.odometry: the sim world's patches
+    return BuildContext(mission.spec, mission.colour_spec, mission.n_offices, spacing)
 
 
 def node(mission: LoadedMission, type_name: str, name: str, **params: Any) -> py_trees.behaviour.Behaviour:

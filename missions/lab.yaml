@@ -58,6 +58,8 @@ localization:
   mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
     min_evidence_ratio: 0.15
     relocalize_mix: 0.5
+  odometry:               # the distance driven between patches against the patches' spacing: a missed
+    spacing_m: world      # patch is predicted, a stain between offices not counted (on a robot: the measured list)
 
 line_following:
   # The error is the line's sideways offset on the floor (metres, through robot.camera), so these

@@ -59,10 +59,11 @@ localization:
     relocalize_mix: 0.5
 
 line_following:
-  controller: {kind: pd, kp: 0.008, kd: 0.0008, max_angular: 1.5}
+  error: m                # the line's sideways offset on the floor through robot.camera: these gains hold for any
+  controller: {kind: pd, kp: 30.5, kd: 3.05, max_angular: 1.5}   # lens and tilt (lab.yaml's; were 0.008, 0.0008 per px)
   cruise_speed: 0.18
-  setpoint_px: 320
-  slow_down: 0.5
+  setpoint_m: 0.0
+  slow_down: 0.5          # at full_scale_m (0.084 m) off the line
   lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found
     speed: 0.05
     timeout_s: 4.0
@@ -95,7 +96,7 @@ robot:
   backend: turtlebot
   port: /dev/ttyACM0
   baudrate: 1000000
-  camera: {source: 0, width: 640, height: 480, fps: 30}
+  camera: {preset: course-sim, source: 0, width: 640, height: 480, fps: 30}   # the one camera: optics and mount
 
 sim:
   world:

@@ -147,7 +147,8 @@ def test_kidnap_is_noticed_and_the_robot_relocalizes_instead_of_delivering_wrong
     lift test below); benchmarks/run.py counts that over many kidnaps."""
     result, hal = run_lab({"kidnaps": [{"at_s": 12.0, "to_office": 11, "lift_s": 0}]}, targets=[4, 6])
     assert_recovered(result, hal)
-    assert 11 in [u.true_office for u in result.state.updates]  # it really was put down there
+    read_at = [u.true_office for u in result.state.updates] + [d["true_office"] for _, d in events(result, "not_an_office")]
+    assert 11 in read_at  # it really was put down there (0.35 m after office 2: the distance says "not an office")
     assert not events(result, "lifted")  # nothing felt the teleport: the readings told
     relocalized = [t for t, _ in events(result, "relocalize")]
     assert relocalized and relocalized[0] > 12.0
@@ -156,6 +157,7 @@ def test_kidnap_is_noticed_and_the_robot_relocalizes_instead_of_delivering_wrong
 
 KIDNAP = {"kidnaps": [{"at_s": 12.0, "to_office": 11}]}  # lifted for 1.5 s, tilted 15 degrees
 NO_MISMATCH_TEST = {"localization": {"mismatch": None}}
+NO_ODOMETRY = {"localization": {"odometry": None}}
 
 
 def test_a_lifted_robot_stops_its_wheels_forgets_its_belief_and_relocalizes() -> None:
@@ -177,8 +179,10 @@ def test_a_lifted_robot_stops_its_wheels_forgets_its_belief_and_relocalizes() ->
 
 
 def test_without_the_lift_guard_and_the_mismatch_test_that_kidnap_delivers_wrongly() -> None:
-    """The control for the two tests above: the scenario is one that does go wrong."""
-    result, hal = run_lab(KIDNAP, {**NO_MISMATCH_TEST, "safety": {"lift": None}}, targets=[4, 6])
+    """The control for the two tests above: the scenario is one that does go wrong (odometry off too,
+    the colours-only filter; with it on, the same run delivers office 4's mail at office 0)."""
+    result, hal = run_lab(KIDNAP, {"localization": {"mismatch": None, "odometry": None}, "safety": {"lift": None}},
+                          targets=[4, 6])
     assert [(d["office"], d["true_office"]) for d in result.summary()["false_deliveries"]] == [(6, 1)]
     assert hal.command_log[-1][1:] == (0.0, 0.0)
 
@@ -195,21 +199,59 @@ def test_patches_passed_during_a_line_search_do_not_lead_to_a_wrong_delivery() -
     assert [data["legs"] for _, data in events(result, "search_started")][-1] == ["ahead"]
 
 
-def test_a_missed_patch_is_absorbed_by_the_filter() -> None:
-    """Office 1's patch is not seen: green, green reads as a contradiction, the filter re-localizes
-    and its skip model (offset +2) puts the robot right before office 6."""
+def passed(result: RunResult) -> list[tuple[int | None, int]]:
+    """(true office, most likely number of offices passed) of every reading the distance weighed."""
+    return [(d["true_office"], max(d["passed"], key=d["passed"].get)) for _, d in events(result, "bayes_update")
+            if d.get("passed")]
+
+
+def test_a_missed_patch_is_predicted_by_the_distance_driven() -> None:
+    """Office 1's patch is not seen: the distance from office 0 to office 2 is two gaps, so the
+    prediction says two offices were passed and green, green is no contradiction (colours alone
+    re-localized here)."""
     result, hal = run_lab({"missed_patches": [{"office": 1, "passes": [1]}]}, targets=[6])
     assert_recovered(result, hal)
     assert 1 not in [u.true_office for u in result.state.updates]  # really missed
-    assert events(result, "relocalize")
+    assert (2, 2) in passed(result) and all(k == 1 for office, k in passed(result) if office != 2)
+    assert not events(result, "relocalize")
 
 
-def test_a_stain_read_as_a_patch_does_not_cause_a_wrong_delivery() -> None:
+def test_the_missed_patch_colours_alone_cannot_tell_is_predicted() -> None:
+    """The soak's unsafe run: office 2 missed in the first lap. G O _ Y B reads exactly like
+    offices 5-8, and colours alone deliver office 8's mail at office 4 (the next test); the
+    distance says office 3 came two gaps after office 1, and office 8 gets its mail."""
+    result, hal = run_lab({"missed_patches": [{"office": 2, "passes": [1]}]}, targets=[8], seed=6)
+    assert_recovered(result, hal)
+    assert (3, 2) in passed(result) and [d.true_office for d in result.state.deliveries] == [8]
+
+
+def test_without_odometry_that_missed_patch_delivers_wrongly() -> None:
+    """The control for the test above: the scenario is one that does go wrong with colours alone."""
+    result, hal = run_lab({"missed_patches": [{"office": 2, "passes": [1]}]}, NO_ODOMETRY, targets=[8], seed=6)
+    assert [(d["office"], d["true_office"]) for d in result.summary()["false_deliveries"]] == [(8, 4)]
+    assert hal.command_log[-1][1:] == (0.0, 0.0)
+
+
+def test_a_stain_between_offices_is_not_counted_as_an_office() -> None:
+    """A blue stain half-way from office 0 to office 1 is read as blue, 0.38 m after office 0:
+    too near for office 1, so the reading is not used; no contradiction, no re-localization."""
     result, hal = run_lab({"false_patches": [{"after_office": 0, "colour": "blue"}]}, targets=[4])
     assert_recovered(result, hal)
-    stain_readings = [u for u in result.state.updates if u.true_office is None]
-    assert [u.reading for u in stain_readings] == ["blue"]  # the stain was read as blue ...
-    assert events(result, "relocalize")  # ... and contradicted the belief
+    (_, stain), = events(result, "not_an_office")
+    assert stain["reading"] == "blue" and stain["true_office"] is None  # the stain, read as blue ...
+    assert all(u.true_office is not None for u in result.state.updates)  # ... and not used
+    assert not events(result, "relocalize")
+
+
+def test_a_stain_just_before_a_target_no_longer_blocks_it() -> None:
+    """An orange stain between offices 3 and 4 (the soak's seed 4): with colours alone it contradicts
+    the belief, the filter re-localizes, and office 4 comes too soon after for a delivery, every lap
+    until the time limit. Judged not an office, it leaves the belief alone, and office 4 gets its mail."""
+    result, hal = run_lab({"false_patches": [{"after_office": 3, "at": 0.545, "colour": "orange"}]}, targets=[4],
+                          seed=4)
+    assert_recovered(result, hal)
+    assert [d["true_office"] for _, d in events(result, "not_an_office")] == [None]
+    assert [d.true_office for d in result.state.deliveries] == [4] and result.sim_time_s < 60
 
 
 # ---------------------------------------------------------------- motion

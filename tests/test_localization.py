@@ -146,3 +146,125 @@ def test_shift_mix_moves_mass_by_the_weighted_offsets_around_the_loop() -> None:
     out = filt.shift_mix({-1: 0.2, 0: 0.4, 1: 0.4})
     assert np.allclose(out, [0.4, 0.0, 0.2, 0.4])  # office 3 -> 2 (0.2), 3 (0.4), 0 round the loop (0.4)
     assert np.isclose(out.sum(), 1.0)
+
+
+# ------------------------------------------------- odometry: the distance driven between patches
+
+from localization.odometry import Odometer, SpacingModel  # noqa: E402
+
+#: lab.yaml's world: patches evenly spread over the straights, so gaps across a corner are longer.
+SHORT, LONG = 0.767, 2.209
+LAB_SPACING = [SHORT, SHORT, SHORT, LONG, SHORT, LONG, SHORT, SHORT, SHORT, LONG, SHORT, LONG]
+LAB_KERNEL = transition_from_rows([-1, 0, 1, 2], {"forward": [0.01, 0.03, 0.94, 0.02],
+                                                  "stay": [0.03, 0.94, 0.02, 0.01], "backward": [0.94, 0.03, 0.02, 0.01]})
+LAB_MODEL = {c: {z: (0.90 if z == c else 0.05 if z == "nothing" else 0.03 if {c, z} in ({"blue", "green"},
+                                                                                          {"yellow", "orange"}) else 0.01)
+                 for z in ("blue", "green", "yellow", "orange", "nothing")} for c in ("blue", "green", "yellow", "orange")}
+
+
+def spacing_model(spacing: list[float] = LAB_SPACING) -> SpacingModel:
+    return SpacingModel(spacing, sigma_floor_m=0.04, sigma_fraction=0.04, not_an_office_prior=0.02)
+
+
+def lab_filter() -> LoopBayesFilter:
+    return LoopBayesFilter(MAP, LAB_KERNEL, LAB_MODEL)
+
+
+def read(f: LoopBayesFilter, colour: str, distance: float | None) -> float:
+    """One reading; with a distance, the odometry step. Returns p(not an office) (0 without a distance)."""
+    if distance is None:
+        f.predict(1)
+        f.update(colour)
+        return 0.0
+    step = f.predict_distance(1, distance, spacing_model(), colour)
+    assert step.informative
+    if step.not_an_office > 0.5:
+        f.undo_predict()
+    else:
+        f.update(colour)
+    return step.not_an_office
+
+
+def test_a_missed_patch_is_predicted_by_the_distance_not_misread() -> None:
+    """The issue's unsafe run: office 2 missed in the first lap. Green, orange, yellow, blue then
+    fits offices 5-8 exactly, and colours alone put 0.9 on office 8 while the robot is at office 4;
+    with the distance driven the skipped patch is predicted (2 offices passed) and the belief is right."""
+    readings = [(0, None), (1, SHORT), (3, 2 * SHORT), (4, LONG)]  # (true office, metres since the last reading)
+    alone, with_distance = lab_filter(), lab_filter()
+    for office, d in readings:
+        read(alone, MAP[office], None)
+        read(with_distance, MAP[office], d)
+    assert alone.estimate().office == 8 and alone.estimate().probability > 0.9  # wrong, and sure of it
+    assert with_distance.estimate().office == 4 and with_distance.estimate().probability > 0.9
+
+
+def test_a_stain_between_offices_is_not_counted_as_an_office() -> None:
+    f = lab_filter()
+    for office, d in [(0, None), (1, SHORT), (2, SHORT), (3, SHORT)]:
+        read(f, MAP[office], d)
+    before = f.belief.copy()
+    assert f.estimate().office == 3
+    assert read(f, "blue", 0.5 * LONG) > 0.99  # a blue stain half-way to office 4 (which is blue, too)
+    assert np.array_equal(f.belief, before)  # not used: the belief stays at office 3
+    assert read(f, "blue", LONG) < 0.01  # office 4, measured from office 3
+    assert f.estimate().office == 4 and f.estimate().probability > 0.9
+
+
+def test_a_reading_the_distance_cannot_explain_falls_back_to_colours() -> None:
+    f = lab_filter()
+    read(f, MAP[0], None)
+    before = f.belief.copy()
+    step = f.predict_distance(1, 40.0, spacing_model(), MAP[1])  # carried 40 m: no offset fits, nor a stain
+    assert not step.informative and np.array_equal(f.belief, before)
+
+
+def test_uneven_spacing_localizes_in_fewer_readings_than_colours_alone_allow() -> None:
+    """On lab.yaml's map colours alone need 3 readings from 11 of the 12 start offices (and 3 is the
+    least any window of colours is unique with); the short and long gaps tell green-orange at 0-1
+    (0.77 m apart) from green-orange at 5-6 (2.21 m), so with the distance 2 readings do from 10 of 12."""
+    from localization.map_limits import readings_to_localize_at_best
+    assert readings_to_localize_at_best(MAP) == 3
+    needed: dict[bool, list[int]] = {False: [], True: []}
+    for use_distance in (False, True):
+        for start in range(12):
+            f = lab_filter()
+            for r in range(1, 13):
+                office = (start + r - 1) % 12
+                read(f, MAP[office], LAB_SPACING[(office - 1) % 12] if use_distance and r > 1 else None)
+                if f.belief[office] >= 0.9:
+                    break
+            needed[use_distance].append(r)
+    assert needed[False].count(3) == 11 and max(needed[False]) == 3
+    assert needed[True].count(2) == 10 and max(needed[True]) == 3
+
+
+def test_uniform_spacing_adds_no_information_about_where_but_still_counts_offices() -> None:
+    even = spacing_model([1.0] * 12)
+    f, g = lab_filter(), lab_filter()
+    for office in range(4):
+        f.predict(1)
+        f.update(MAP[office])
+        if office == 0:
+            g.predict(1)
+        else:
+            g.predict_distance(1, 1.0, even, MAP[office])
+        g.update(MAP[office])
+    assert g.estimate().office == f.estimate().office == 3
+    assert g.belief[3] > f.belief[3]  # the distance rules out double reads and skips
+
+
+def test_the_odometer_counts_distance_along_the_heading_and_ignores_turns_on_the_spot() -> None:
+    odo = Odometer()
+    odo.observe(0.0, 0.0, 0.0, 0.0)
+    odo.observe(1.0, 0.0, 0.0, 1.0)  # 1 m forward
+    odo.observe(1.0, 0.0, 1.5, 2.0)  # a turn in place
+    odo.observe(1.0, 0.0, 1.5, 2.0)  # the same tick again: counted once
+    odo.observe(1.0 - 0.3 * np.cos(1.5), -0.3 * np.sin(1.5), 1.5, 3.0)  # backing up 0.3 m
+    assert odo.distance == pytest.approx(0.7, abs=1e-4)
+
+
+def test_a_spacing_map_needs_one_positive_distance_per_office() -> None:
+    with pytest.raises(ValueError, match="positive"):
+        spacing_model([1.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="spacing map has 3 offices"):
+        lab_filter().predict_distance(1, 1.0, spacing_model([1.0, 1.0, 1.0]), "green")

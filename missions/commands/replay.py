@@ -302,6 +302,9 @@ class _Replayer:
             clock = float(tick.get("clock", tick["t"]))
             run_time[clock] = tick["t"]
             self.clock.see(clock, poses[i] if i < len(poses) else {})
+            odo = self.clock.odometry()
+            if odo is not None:  # the distance driven, as Perceive keeps it on every tick
+                state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
             if self.perceive is not None:
                 self._perceive_frame(tick, paused_before)
             else:
