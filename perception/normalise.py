@@ -99,12 +99,33 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
     pixels = band[:, c0:c1:SAMPLE_STEP].reshape(-1, 3).astype(np.float64)
     if np.all(np.isfinite(floor)) and np.all(np.isfinite(tape)):
         y = normalise(pixels, floor, tape)
-        keep = (presence(y) < PRESENCE_THRESHOLD) & (y.mean(axis=1) < 0.5)
+        keep = (_chroma_off(pixels, tape, floor) <= TAPE_CHROMA_TOLERANCE) & (y.mean(axis=1) < 0.5)
     else:
         keep = np.ones(len(pixels), dtype=bool)
     if np.count_nonzero(keep) < MIN_TAPE_SHARE * len(pixels):
         return None
     return np.median(pixels[keep], axis=0)
+
+
+#: Tape pixels: chromaticity (R/G, B/G) within this of the tracked tape's or floor's, or of any
+#: mixture of the two (a blurred narrow tape's middle is one). Chromaticity, not distance from grey
+#: in the normalised space: with a faint tape (a narrow one blurred, 30 levels from the floor) a
+#: light's slow colour change moves the tape's normalised reading off grey long before the
+#: tracker follows it, and a tape reading refused for that is never taken again.
+TAPE_CHROMA_TOLERANCE = 0.07
+
+
+def _chroma_off(pixels: np.ndarray, tape: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """(N,) distance of each pixel's (R/G, B/G) from the segment between the tape's and the floor's."""
+    def ratios(rgb: np.ndarray) -> np.ndarray:
+        rgb = np.maximum(np.asarray(rgb, dtype=np.float64), 1.0)
+        return np.stack([rgb[..., 0] / rgb[..., 1], rgb[..., 2] / rgb[..., 1]], axis=-1)
+
+    p, a, b = ratios(pixels), ratios(tape), ratios(floor)
+    ab = b - a
+    denom = float(ab @ ab)
+    t = np.zeros(len(p)) if denom == 0.0 else np.clip((p - a) @ ab / denom, 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
 def read_floor_like(image: np.ndarray, reading: ColourReading, floor: np.ndarray) -> np.ndarray | None:

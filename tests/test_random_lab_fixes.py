@@ -71,3 +71,29 @@ def test_the_floor_beside_a_pale_patch_brighter_than_it_is_not_the_line() -> Non
     image[:, 300:330] = (150, 146, 138)  # the same darkness with brighter pixels on both sides is the line
     found = detect_line(image, cfg)
     assert found.found and abs(found.position_px - 314.5) < 2
+
+
+def test_a_faint_tape_is_still_followed_while_the_light_changes_colour() -> None:
+    """Random lab 18: a 15 mm tape blurred to ~35 levels below the floor; as the fluorescent light gave
+    way to daylight (blue up, red down, a few percent), its pixels, normalised against the tape followed
+    a moment before, left the grey line, were refused as tape and never taken again: the tape reference
+    froze, the floor dimmed down to it and every patch reading blew up (the lap did not match the map)."""
+    from perception.config import ColourReading, LineDetector
+    from perception.line import LineObservation
+    from perception.normalise import Background
+
+    floor, tape = np.array([150.0, 154.0, 140.0]), np.array([116.0, 120.0, 108.0])
+    line_cfg = LineDetector.model_validate({"method": "robust", "band": {"rows": [0.8, 1.0]}})
+    colour_cfg = ColourReading.model_validate({"band": {"rows": [0.35, 0.65]}})
+    background = Background(floor, tape, 0.05)
+    line = LineObservation(True, 320.0, 35.0, 24.0)
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        gain = np.array([1.0 - 0.15 * k / 200, 1.0 - 0.1 * k / 200, 1.0 + 0.1 * k / 200])  # towards daylight, dimmer
+        image = np.empty((480, 640, 3))
+        image[:] = floor * gain
+        image[:, 308:332] = tape * gain
+        image = np.clip(image + rng.normal(0.0, 2.0, image.shape), 0, 255).astype(np.uint8)
+        background.observe(image, colour_cfg, line_cfg, line)
+    assert np.allclose(background.floor, floor * gain, atol=4.0)  # followed with a lag of a few levels
+    assert np.allclose(background.line, tape * gain, atol=4.0), background.line_readings  # the tape too
