@@ -7,15 +7,16 @@ becomes colour c only if
 1. it is within the reject ``gate`` of c's Gaussian (Mahalanobis distance), and
 2. in c's own metric, pure c explains it at least ``margin`` better than anything that does
    not involve c: background (floor and tape: grey, also somewhat brighter or darker than
-   followed) and the *edges* of every other colour q (any mixture of q, floor and tape, the
-   triangle spanned by the three, which is what the band mean reads while it straddles q's
-   edge).
+   followed) and the *edges* of every other colour q (any mixture of q with the floor as the
+   band sees it, tape included: what the band mean reads while it straddles q's edge; none
+   when the patch detector sees the patch over the band and beyond it).
 
 So an edge mixture is either its own colour or "nothing", never a confident wrong colour,
 and a reading that fits no colour ("unknown": a stain, a shadow, light the calibration never
-saw) is "nothing". Each colour's Gaussian also allows a frame-to-frame brightness change
-(flicker, exposure jitter) along its own brightness direction: on a patch no floor is in
-view, so such changes are not normalised away. Pure numpy, no I/O.
+saw) is "nothing". Each colour's Gaussian also allows a brightness change along its own
+brightness direction: the model's small allowance (exposure drift since the floor was last
+seen) plus the frame-to-frame flicker the floor shows now (:class:`FlickerMeter`): on a patch
+no floor is in view, so such changes are not normalised away. Pure numpy, no I/O.
 """
 
 from __future__ import annotations
@@ -262,8 +263,8 @@ class CalibratedClassifier:
                                         flicker=self.flicker.flicker, covered=covered, plain=self.flicker.plain)
         return self.last
 
-    def classify(self, rgb: np.ndarray, *, on_patch: bool | None = None) -> str:
-        return self.classify_detail(rgb, on_patch=on_patch).colour
+    def classify(self, rgb: np.ndarray, *, on_patch: bool | None = None, covered: bool = False) -> str:
+        return self.classify_detail(rgb, on_patch=on_patch, covered=covered).colour
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor and tape colours."""

@@ -97,3 +97,64 @@ def test_a_faint_tape_is_still_followed_while_the_light_changes_colour() -> None
         background.observe(image, colour_cfg, line_cfg, line)
     assert np.allclose(background.floor, floor * gain, atol=4.0)  # followed with a lag of a few levels
     assert np.allclose(background.line, tape * gain, atol=4.0), background.line_readings  # the tape too
+
+
+def _flicker_lap(flicker_patches: int, amplitude: float = 0.09):
+    """A lap's frames (the lab map, 13 patches) of random lab 6's colours: orange a pale yellow's
+    brightness 8% down, the same hue. The light flickers (frame to frame, +-amplitude) over the first
+    ``flicker_patches`` patches, floor and patches alike, then is steady."""
+    from perception.calibration import LapFrame
+
+    offices = ["green", "orange", "green", "yellow", "blue", "green", "orange", "yellow", "blue", "blue", "orange",
+               "yellow"]
+    floor, tape = np.array([126.0, 133.0, 133.0]), np.array([79.0, 85.0, 86.0])
+    normalised = {"green": [0.645, 0.952, 0.749], "orange": [1.193, 0.99, 0.58], "yellow": [1.493, 1.177, 0.788],
+                  "blue": [0.622, 1.091, 1.331]}
+    raw = {k: tape + np.array(v) * (floor - tape) for k, v in normalised.items()}
+    rng = np.random.default_rng(1)
+    frames, t, k = [], 0.0, 0
+    for j, name in enumerate([*offices, offices[0]]):
+        for on in [False] * 12 + [True] * 30:
+            gain = 1.0 + (amplitude * (1 if k % 2 else -1) if j < flicker_patches else 0.0)
+            rgb = (raw[name] if on else 0.93 * floor + 0.07 * tape) * gain + rng.normal(0.0, 0.3, 3)
+            frames.append(LapFrame(t, rgb, floor, tape, j % 12, on, not on, on))
+            t, k = t + 0.05, k + 1
+    return frames, offices, raw, floor, tape
+
+
+def test_a_pale_colour_a_step_darker_than_another_is_read_once_the_flicker_stops() -> None:
+    """Random lab 6: the lap began under flickering tubes. Pooled over every frame, the flickering patches
+    made each colour's model wide along its brightness, and a fixed 6% brightness allowance on top made
+    orange (yellow 8% darker) an explanation of yellow and back: orange never read, the run never delivered.
+    The models come from patch-to-patch spread and the median patch's scatter; the flicker allowed for is
+    the one the floor shows now."""
+    from perception.calibrated import CalibratedClassifier
+    from perception.calibration import calibrate_lap
+
+    frames, offices, raw, floor, tape = _flicker_lap(flicker_patches=4)
+    cal = calibrate_lap(frames, offices, 0)
+    assert cal.accuracy["labels_match_truth"] == "13/13"
+    assert cal.accuracy["per_colour"]["orange"]["double_checks_right"] >= 0.9
+    assert cal.accuracy["per_colour"]["yellow"]["double_checks_right"] >= 0.9
+    classifier = CalibratedClassifier(cal.model, track=False)
+    assert classifier.classify(raw["orange"], on_patch=True, covered=True) == "orange"
+    assert classifier.classify(raw["yellow"], on_patch=True, covered=True) == "yellow"
+
+
+def test_under_flicker_a_reading_between_two_colours_is_nothing_not_the_wrong_one() -> None:
+    """The flicker the floor shows now is allowed for: yellow 8% dimmed (orange's brightness) while the light
+    flickers by that much is nothing; with the light steady the same reading is orange."""
+    from perception.calibrated import FlickerMeter, ColourDecider
+    from perception.calibration import calibrate_lap
+    from perception.normalise import normalise
+
+    frames, offices, raw, floor, tape = _flicker_lap(flicker_patches=4)
+    cal = calibrate_lap(frames, offices, 0)
+    meter = FlickerMeter()
+    for k in range(40):
+        meter.observe((0.93 * floor + 0.07 * tape) * (1.0 + 0.09 * (1 if k % 2 else -1)))
+    assert meter.flicker >= 0.08
+    decider = ColourDecider(cal.model)
+    y = normalise(raw["yellow"] * 0.93, floor, tape)
+    assert decider.decide(y, on_patch=True, covered=True, flicker=meter.flicker).colour == "nothing"
+    assert decider.decide(y, on_patch=True, covered=True, flicker=0.0).colour == "orange"
