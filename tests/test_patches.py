@@ -217,9 +217,7 @@ def test_a_pale_course_lab_calibrates_in_one_lap_and_delivers_exactly_the_target
 HELD_OUT_SEED = 20250611
 
 
-@pytest.mark.parametrize("k", [0, pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-    "measured once, untuned: the lap calibrates (13/13 labels right) but the run delivers 6 and then "
-    "runs out of time before 4 and 8, as on 2 of 16 tuning draws (not yet understood)")))])
+@pytest.mark.parametrize("k", [0, 1])  # 1: delivered only 6 until the colour models stopped pooling flicker
 def test_held_out_random_pale_labs_calibrate_and_deliver(k: int, tmp_path: Path) -> None:
     rng = np.random.default_rng(HELD_OUT_SEED)
     sims = [random_pale_lab(rng) for _ in range(2)]
