@@ -31,8 +31,10 @@ perception:
     method: robust        # sub-pixel, lost-line detection, ignores coloured (patch) pixels
     band: {rows: [0.8, 1.0]}
     smoothing_px: 9
-    min_contrast: 40      # the tape is 70-150 grey levels darker than the floor; a narrow, blurred tape under dim light
-                          # shows only ~40 (random labs: tests/test_random_lab_fixes.py); a patch fills the band, no dip
+    min_contrast: 25      # the tape is 70-150 grey levels darker than the floor; a narrow, blurred tape under dim light
+                          # shows only 27-40 (random labs: tests/test_random_lab_fixes.py); a patch fills the band, no dip;
+                          # a dip cut by the image's edge counts from 40 (perception.line.EDGE_MIN_CONTRAST: the floor
+                          # beside a pale patch brighter than it is one)
     max_chroma: 40        # floor and tape are grey (up to ~30 under a warm light); patches are not
   colour:
     band: {rows: [0.35, 0.65]}
