@@ -217,10 +217,12 @@ def test_a_pale_course_lab_calibrates_in_one_lap_and_delivers_exactly_the_target
 HELD_OUT_SEED = 20250611
 
 
-@pytest.mark.parametrize("k", [0, 1])  # 1: delivered only 6 until the colour models stopped pooling flicker
-def test_held_out_random_pale_labs_calibrate_and_deliver(k: int, tmp_path: Path) -> None:
+def test_a_held_out_random_pale_lab_calibrates_and_delivers(tmp_path: Path) -> None:
+    """The second draw: it calibrated but delivered only 6, until the colour models stopped pooling the
+    flicker of the lap's first patches (tests/test_random_lab_fixes.py). One lab only, it takes a lap and a
+    run; many random labs are benchmarks/random_labs.py's (sim.randomize)."""
     rng = np.random.default_rng(HELD_OUT_SEED)
     sims = [random_pale_lab(rng) for _ in range(2)]
-    summary = calibrate_and_run(tmp_path, f"held_out_{k}", sims[k])
+    summary = calibrate_and_run(tmp_path, "held_out_1", sims[1])
     assert summary["outcome"] == "completed" and sorted(summary["delivered"]) == [4, 6, 8]
     assert summary["false_deliveries"] == []
