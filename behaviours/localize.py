@@ -107,9 +107,16 @@ class BayesUpdate(MissionBehaviour):
         state.search_moved = False
         verdict = self.detector.check(filt.predictive(), colour) if self.detector is not None else None
         filt.update(colour)
-        if verdict is not None and verdict.mismatch and self.cfg.mismatch is not None:
-            filt.relocalize(self.cfg.mismatch.relocalize_mix)
+        mismatch = self.cfg.mismatch
+        if verdict is not None and verdict.mismatch and mismatch is not None:
+            filt.relocalize(mismatch.relocalize_mix)
             state.event(now, "relocalize", reading=colour, evidence=verdict.evidence, expected=verdict.expected)
+        elif (step is not None and self.detector is not None and mismatch is not None
+              and step.agreement < mismatch.min_evidence_ratio):  # the distance driven contradicts the belief
+            self.detector.flag()
+            filt.relocalize(mismatch.relocalize_mix)
+            state.event(now, "relocalize", reading=colour, distance_m=round(step.distance, 4),
+                        agreement=round(step.agreement, 6))
         estimate = filt.estimate()
         truth = self.hal.ground_truth()
         true_office = truth.office_under_camera if truth is not None else None

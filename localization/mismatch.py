@@ -45,6 +45,11 @@ class MismatchDetector:
         self.consistent = 0  # readings since the last mismatch (all readings if none yet)
         self.mismatches = 0
 
+    def flag(self) -> None:
+        """Count a contradiction found by other evidence (the distance driven, localization/odometry.py)."""
+        self.mismatches += 1
+        self.consistent = 0
+
     def check(self, predictive: Mapping[str, float], reading: str) -> Verdict:
         """Test ``reading`` against ``predictive`` (p(z) for every reading z, before the update)."""
         evidence = float(predictive.get(reading, 0.0))

@@ -70,6 +70,11 @@ class DistanceStep:
     informative: bool  # some hypothesis (an office offset, or not an office) fits it
     not_an_office: float  # posterior probability that the reading was not an office
     passed: dict[int, float]  # posterior p(k offices on since the last accepted reading | office)
+    #: How well the distance fits the belief: sum over offices of bel(x) max_k exp(-z_k(x)^2 / 2) (the
+    #: offsets k of the state model, a skip included): 1 when some offset fits exactly where the belief
+    #: is, near 0 when none does (the mismatch test's counterpart for the distance: a confident belief
+    #: that drove a gap it says is not there, as after a teleport).
+    agreement: float = 1.0
 
 
 class SpacingModel:
@@ -114,7 +119,8 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
     if model.n != n:
         raise ValueError(f"the spacing map has {model.n} offices, the belief {n}")
     out = np.zeros(n)
-    fit = 0.0  # how well the best hypotheses fit, exp(-z^2 / 2) weighted by the belief
+    fit = 0.0  # how well the best hypothesis fits, exp(-z^2 / 2), anywhere the belief is not zero
+    best = np.zeros(n)  # per office, how well the best-fitting offset fits
     per_k: dict[int, np.ndarray] = {}
     for k, p in kernel.items():
         if not p:
@@ -124,6 +130,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
         z = (distance - mean) / sigma
         shape = np.exp(-0.5 * z * z)
         fit = max(fit, float(np.max(shape * (belief > 0))))
+        best = np.maximum(best, shape)
         mass = p * belief * shape / (sigma * math.sqrt(2 * math.pi))
         per_k[int(k)] = mass
         out += np.roll(mass, int(k))
@@ -141,6 +148,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
     weights = {k: float(m.sum()) for k, m in per_k.items()}
     wsum = sum(weights.values())
     passed = {k: w / wsum for k, w in weights.items()} if wsum > 0 else {}
+    agreement = float(belief @ best)
     if not out.sum() > 0:
-        return belief, DistanceStep(distance, True, p_stain, passed)
-    return out / out.sum(), DistanceStep(distance, True, p_stain, passed)
+        return belief, DistanceStep(distance, True, p_stain, passed, agreement)
+    return out / out.sum(), DistanceStep(distance, True, p_stain, passed, agreement)

@@ -243,15 +243,23 @@ def test_a_stain_between_offices_is_not_counted_as_an_office() -> None:
     assert not events(result, "relocalize")
 
 
-def test_a_stain_just_before_a_target_no_longer_blocks_it() -> None:
-    """An orange stain between offices 3 and 4 (the soak's seed 4): with colours alone it contradicts
-    the belief, the filter re-localizes, and office 4 comes too soon after for a delivery, every lap
-    until the time limit. Judged not an office, it leaves the belief alone, and office 4 gets its mail."""
-    result, hal = run_lab({"false_patches": [{"after_office": 3, "at": 0.545, "colour": "orange"}]}, targets=[4],
-                          seed=4)
+STAIN_BEFORE_8 = {"false_patches": [{"after_office": 7, "at": 0.5, "colour": "blue"}]}  # office 8 is blue too
+
+
+def test_a_stain_just_before_a_target_neither_blocks_it_nor_takes_its_mail() -> None:
+    """A blue stain half-way between offices 7 and 8 (blue): 0.47 m after office 7 is too near for
+    office 8, so it is not an office; office 8 gets its mail at the next patch."""
+    result, hal = run_lab(STAIN_BEFORE_8, targets=[8])
     assert_recovered(result, hal)
     assert [d["true_office"] for _, d in events(result, "not_an_office")] == [None]
-    assert [d.true_office for d in result.state.deliveries] == [4] and result.sim_time_s < 60
+    assert [d.true_office for d in result.state.deliveries] == [8] and not events(result, "relocalize")
+
+
+def test_without_odometry_that_stain_takes_the_targets_mail() -> None:
+    """The control for the test above: with colours alone the stain reads as office 8, as expected."""
+    result, hal = run_lab(STAIN_BEFORE_8, NO_ODOMETRY, targets=[8])
+    assert [(d["office"], d["true_office"]) for d in result.summary()["false_deliveries"]] == [(8, None)]
+    assert hal.command_log[-1][1:] == (0.0, 0.0)
 
 
 # ---------------------------------------------------------------- motion
