@@ -2,6 +2,7 @@
 
     python benchmarks/random_labs.py                       # labs 1-100 and the 20 held-out labs, 2 workers
     python benchmarks/random_labs.py --labs 1-10 --held-out 0 --workers 2
+    python benchmarks/random_labs.py --labs 1-80 --held-out 20 --report-every 10   # the report's method on 10 labs
 
 Each lab is ``sim.randomize: {seed: LAB}`` (hal/sim/randomize.py: floor grey to beige, tape
 15-50 mm, pale patches brighter or darker than the floor with shifted hues, patch sizes, either
@@ -75,17 +76,19 @@ def run_summary(result: Any) -> dict[str, Any]:
     return {k: s.get(k) for k in keep}
 
 
-def one_lab(lab: int) -> dict[str, Any]:
-    """Calibration lap, calibrated run and the report's method on lab ``lab`` (an error is a failed lab)."""
+def one_lab(job: int | tuple[int, bool]) -> dict[str, Any]:
+    """Calibration lap, calibrated run and (if asked) the report's method on a lab (an error is a failed lab)."""
+    lab, with_report = job if isinstance(job, tuple) else (job, True)
     try:
-        return _one_lab(lab)
+        return _one_lab(lab, with_report)
     except Exception as e:  # noqa: BLE001 - reported per lab, the other labs go on
         failed = {"outcome": "error", "reason": f"{type(e).__name__}: {e}", "delivered": [], "false_deliveries": [],
                   "missed_targets": [], "offices_to_localize": None}
-        return {"lab": lab, "drawn": {}, "lap": {"ok": False, "reason": failed["reason"]}, "report": failed}
+        return {"lab": lab, "drawn": {}, "lap": {"ok": False, "reason": failed["reason"]},
+                **({"report": failed} if with_report else {})}
 
 
-def _one_lab(lab: int) -> dict[str, Any]:
+def _one_lab(lab: int, with_report: bool = True) -> dict[str, Any]:
     from hal.sim.randomize import describe
     from missions.backends import open_backend
     from missions.commands import calibrate as cal
@@ -114,10 +117,11 @@ def _one_lab(lab: int) -> dict[str, Any]:
             mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION)
             out["calibrated"] = run_summary(run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=lab),
                                                         max_time_s=MAX_TIME_S))
-    report = load_mission_text(mission_text(lab, "thresholds", None), f"random lab {lab} (report)",
-                               base_path=ROOT / MISSION)
-    out["report"] = run_summary(run_mission(compile_mission(report), open_backend(report, name="sim", seed=lab),
-                                            max_time_s=MAX_TIME_S))
+    if with_report:
+        report = load_mission_text(mission_text(lab, "thresholds", None), f"random lab {lab} (report)",
+                                   base_path=ROOT / MISSION)
+        out["report"] = run_summary(run_mission(compile_mission(report), open_backend(report, name="sim", seed=lab),
+                                                max_time_s=MAX_TIME_S))
     out["wall_s"] = round(time.monotonic() - started, 1)
     return out
 
@@ -127,6 +131,8 @@ def exact(run: dict[str, Any] | None) -> bool:
 
 
 def summarise(labs: list[dict[str, Any]], method: str) -> dict[str, Any]:
+    if method == "report":  # run on every --report-every'th lab only
+        labs = [lab for lab in labs if "report" in lab]
     runs = [lab.get(method) for lab in labs]
     loc = [r["offices_to_localize"] for r in runs if r and r["offices_to_localize"] is not None]
     out = {
@@ -164,7 +170,7 @@ def table(results: dict[str, Any]) -> str:
         n = c["labs"]
         lines.append(f"| {name} ({n}) | {c['laps_failed']} | {c['exact']}/{n} ({100 * c['exact'] / max(n, 1):.0f}%) "
                      f"| {c['false_deliveries']} ({c['runs_with_false']}) | {c['median_offices_to_localize']} "
-                     f"| {t['exact']}/{n} | {t['false_deliveries']} ({t['runs_with_false']}) "
+                     f"| {t['exact']}/{t['labs']} | {t['false_deliveries']} ({t['runs_with_false']}) "
                      f"| {t['median_offices_to_localize']} |")
     return "\n".join(lines)
 
@@ -192,6 +198,8 @@ def main() -> int:
     p.add_argument("--labs", default="1-100", help="tuning lab seeds, e.g. 1-100 or 3,7,9")
     p.add_argument("--held-out", type=int, default=20, help=f"how many held-out labs (seeds {HELD_OUT_FIRST}...)")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--report-every", type=int, default=1,
+                   help="run the report's method on every N-th lab of each set only (it takes as long as the rest)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "random_labs.json"))
     args = p.parse_args()
     sets = {"tuning": labs_from(args.labs), "held out": list(range(HELD_OUT_FIRST, HELD_OUT_FIRST + args.held_out))}
@@ -200,15 +208,18 @@ def main() -> int:
     done: dict[int, dict[str, Any]] = {}
     # held-out labs interleaved with the tuning ones, so a run cut short still reports on both
     every = [lab for pair in zip_longest(*sets.values()) for lab in pair if lab is not None]
+    with_report = {lab for labs in sets.values() for k, lab in enumerate(labs) if k % max(1, args.report_every) == 0}
+    jobs = [(lab, lab in with_report) for lab in every]
     results: dict[str, Any] = {}
     with multiprocessing.get_context("spawn").Pool(max(1, args.workers)) as pool:
-        for k, lab in enumerate(pool.imap_unordered(one_lab, every), 1):
+        for k, lab in enumerate(pool.imap_unordered(one_lab, jobs), 1):
             done[lab["lab"]] = lab
             c = lab.get("calibrated")
             verdict = (f"lap failed ({lab['lap']['reason']})" if not lab["lap"]["ok"] else "exact" if exact(c)
                        else f"run delivered {c['delivered']}, false {c['false_deliveries']} ({c['reason']})")
             print(f"[{k}/{len(every)} {time.monotonic() - started:.0f} s] lab {lab['lab']}: {verdict}; "
-                  f"report {'exact' if exact(lab['report']) else lab['report']['delivered']}", file=sys.stderr)
+                  f"report {'-' if 'report' not in lab else 'exact' if exact(lab['report']) else lab['report']['delivered']}",
+                  file=sys.stderr)
             results = collect(args, sets, done, started, finished=k == len(every))
             Path(args.out).parent.mkdir(parents=True, exist_ok=True)
             Path(args.out).write_text(json.dumps(results, indent=1))  # after every lab: a cut-short run still counts
