@@ -115,15 +115,17 @@ def test_a_warm_colour_cast_does_not_hide_the_line(white_balance: bool) -> None:
     if white_balance:
         assert_recovered(result, hal)
         assert not events(result, "search_started")
-    else:
-        assert_failed_cleanly(result, hal, "line lost")
+    else:  # the tape is hidden: the line is lost, or (at lab.yaml's top speed) the cast floor reads as a patch without end
+        assert_safe(result, hal)
+        assert result.outcome == "failed" and ("line lost" in result.reason or "patch did not end" in result.reason), \
+            result.reason
 
 
 def test_a_dim_step_on_a_blue_patch_is_crossed_and_the_tape_found() -> None:
     """Night falls (x0.57) during the delivery at office 4: the dimmed blue patch reads as no
     colour and unsaturated, so the crossing thinks it has ended; the search it hands over to
     sweeps on the patch, finds nothing there, drives on off it and finds the tape."""
-    result, hal = run_lab({"lighting_steps": [{"at_s": 30.89, "gain": 0.573, "cast": [0.91, 0.92, 0.933]}]},
+    result, hal = run_lab({"lighting_steps": [{"at_s": 20.89, "gain": 0.573, "cast": [0.91, 0.92, 0.933]}]},
                           seed=6)
     assert_recovered(result, hal)
     assert events(result, "crossing_lost_line") and all(d["found"] for _, d in events(result, "search_done"))
@@ -192,7 +194,7 @@ def test_patches_passed_during_a_line_search_do_not_lead_to_a_wrong_delivery() -
     and drive on over it unread. Green, orange, yellow, blue then fits offices 5-8 exactly (p 0.95
     at office 8 while really at 4): unless the update after a search allows one office more (or
     less) than the controls say, this very run delivers office 8's mail at office 4."""
-    result, hal = run_lab({"lighting_steps": [{"at_s": 8.41, "gain": 1.499, "cast": [0.939, 1.067, 1.011]}]},
+    result, hal = run_lab({"lighting_steps": [{"at_s": 5.41, "gain": 1.499, "cast": [0.939, 1.067, 1.011]}]},
                           seed=3)
     assert_recovered(result, hal)
     assert 2 not in [u.true_office for u in result.state.updates[:4]]  # office 2 really went unread

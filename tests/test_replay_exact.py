@@ -35,7 +35,7 @@ def small_world(text: str) -> str:
 
 CASES = {  # name: (mission text, seed, simulated seconds)
     "lab-seed5": (LAB, 5, 60),  # office 6's double-check ends on the tick its delivery starts
-    "eight-offices-seed4": (eight_offices(LAB), 4, 60),
+    "eight-offices-seed4": (eight_offices(LAB), 4, 65),  # the run completes (60.45 s at lab.yaml's pace)
     "eight-offices-small-world-seed3": (small_world(eight_offices(LAB)), 3, 90),  # ends on the final patch
 }
 

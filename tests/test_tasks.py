@@ -56,7 +56,8 @@ def test_an_office_whose_task_is_not_next_is_passed_without_acting(tmp_path: Pat
     result, s, _ = run(path)
     assert s["outcome"] == "completed", s["reason"]
     first, second = s["tasks"]
-    assert first["true_office"] == 8 and second["true_office"] == 6 and second["time_s"] > first["time_s"] + 60
+    # on the next lap: office 6 is 10 offices (~12.5 m) on from office 8, more than 45 s at the top speed
+    assert first["true_office"] == 8 and second["true_office"] == 6 and second["time_s"] > first["time_s"] + 45
     assert [e[2]["office"] for e in result.state.events if e[1] in ("delivery_started", "task_started")] == [8, 6]
 
 
