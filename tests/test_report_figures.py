@@ -92,3 +92,24 @@ def test_the_speed_profile_covers_the_run_and_tells_straights_curves_patches_and
     text = summary_text(log)
     assert "speed:     " in text and "mean m/s straight" in text
     assert f"this run took {summary['lap_ratio']:.2f}x" in text
+
+
+def test_a_real_robots_speed_profile_comes_from_odometry() -> None:
+    """No simulator truth in the log: the distance and the curvature are odometry's."""
+    from pathlib import Path
+
+    from missions.commands.report import speed_profile_of, speed_table
+    from missions.telemetry.reader import LoggedRun
+
+    poses, t, x, y, th = [], 0.0, 0.0, 0.0, 0.0
+    for k in range(200):  # 5 s straight at 0.2 m/s, then 5 s on a 0.5 m radius at 0.2 m/s (0.4 rad/s)
+        poses.append({"t": t, "odom": {"x": x, "y": y, "theta": th}, "true": None})
+        w = 0.0 if k < 100 else 0.4
+        x, y, th, t = x + 0.2 * 0.05 * math.cos(th), y + 0.2 * 0.05 * math.sin(th), th + w * 0.05, t + 0.05
+    profile = speed_profile_of(LoggedRun(Path("robot.mcap"), {ch.POSE.topic: poses}))
+    assert profile.source == "odometry"
+    table = {name: (v, sec) for name, v, sec, _ in speed_table(profile)}
+    assert set(table) == {"straight", "curve"}
+    assert table["straight"][0] == pytest.approx(0.2, abs=1e-3) and table["curve"][0] == pytest.approx(0.2, abs=2e-3)
+    # the curvature is taken over 0.1 m of path: the bend starts to show 0.05 m (0.25 s) early
+    assert table["straight"][1] == pytest.approx(5.0, abs=0.3) and table["curve"][1] == pytest.approx(4.95, abs=0.3)
