@@ -7,7 +7,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
+import threading
 from pathlib import Path
 
 import pytest
@@ -97,9 +97,19 @@ def test_bad_arguments_exit_2() -> None:
 def test_signal_interrupts_the_run_with_130(sig: int) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "missions.commands.cli", "missions/lab.yaml", "--sim", "--realtime", "--json"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)  # let it load and drive for a while in real time
+    # Wait for the first event line (a patch read, 1.2 s into the run in real time), not a fixed time:
+    # on a loaded machine the start-up alone can take seconds, and a signal then is a start-up signal
+    # (tests/test_startup_signals.py), which ends with 130 before any JSON.
+    watchdog = threading.Timer(120.0, proc.kill)
+    watchdog.start()
+    try:
+        first = proc.stderr.readline()
+    finally:
+        watchdog.cancel()
+    assert "read" in first, first
     os.kill(proc.pid, sig)
     out, err = proc.communicate(timeout=30)
+    err = first + err
     assert proc.returncode == 130, err
     summary = json.loads(out)
     assert summary["outcome"] == "interrupted"
