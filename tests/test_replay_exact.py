@@ -33,10 +33,11 @@ def small_world(text: str) -> str:
     return text.replace("width_m: 5.0\n    height_m: 3.0", "width_m: 4.0\n    height_m: 2.4")
 
 
-CASES = {  # name: (mission text, seed, simulated seconds)
-    "lab-seed5": (LAB, 5, 60),  # office 6's double-check ends on the tick its delivery starts
-    "eight-offices-seed4": (eight_offices(LAB), 4, 65),  # the run completes (60.45 s at lab.yaml's pace)
-    "eight-offices-small-world-seed3": (small_world(eight_offices(LAB)), 3, 90),  # ends on the final patch
+CASES = {  # name: (mission text, seed, simulated seconds, replay sources)
+    # office 6's double-check ends on the tick its delivery starts; frames too, since that is where it broke
+    "lab-seed5": (LAB, 5, 60, ("readings", "frames")),
+    "eight-offices-seed4": (eight_offices(LAB), 4, 65, ("readings",)),  # the run completes (60.45 s at lab.yaml's pace)
+    "eight-offices-small-world-seed3": (small_world(eight_offices(LAB)), 3, 90, ("readings",)),  # ends on the final patch
 }
 
 
@@ -46,17 +47,19 @@ def _rows(updates):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_replay_with_the_logged_mission_reproduces_the_run_from_readings_and_frames(case: str, tmp_path: Path) -> None:
-    text, seed, seconds = CASES[case]
+    text, seed, seconds, sources = CASES[case]
     mission = tmp_path / f"{case}.yaml"
-    # every frame, lossless and full size: both replay sources see what the run saw
-    mission.write_text(text + "\nlog: {frames_hz: 30, frame_width: 640, frame_format: png}\n")
+    # every frame, lossless and full size, where the frames are replayed: they see what the run saw.
+    # (A frame replay decodes and re-perceives every PNG, ~40 s a case: one case covers that source.)
+    frames = "{frames_hz: 30, frame_width: 640, frame_format: png}" if "frames" in sources else "{frames_hz: 0}"
+    mission.write_text(text + f"\nlog: {frames}\n")
     log = tmp_path / "run.mcap"
     code = run_mission_main([str(mission), "--sim", "--seed", str(seed), "--max-time", str(seconds),
                              "--log", str(log), "--quiet"])
     assert code in (0, 1)
     run = read_log(log)
     summary = run.one(ch.RUN_END)["summary"]
-    for source in ("readings", "frames"):
+    for source in sources:
         result = replay_run(log, source=source)
         assert result.source == source
         assert len(result.logged) == summary["offices_visited"] >= 4
