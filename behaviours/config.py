@@ -89,6 +89,12 @@ class LineFollowing(Strict):
         "the course camera)."
     )
     lost_line: LostLine = Field(LostLine(), description="What to do when the line is not seen.")
+    wheel_limit: bool = Field(
+        False, description="Keep both wheels within the top speed: slow down so that |v|/max_linear + "
+        "|w|/max_angular <= 1 (the turn keeps priority). A TurtleBot3's wheels top out at max_linear, so at the "
+        "top speed any turn needs a slower robot; its backend would cut speed and turn alike, and the "
+        "simulator does not limit the wheels at all."
+    )
     hand_over: Literal["stop", "moving"] = Field(
         "stop", description="When another behaviour takes the wheels from the line follower (a patch read): "
         "'stop': zero them on the way out, for a tick; 'moving': leave them to the behaviour that has already "

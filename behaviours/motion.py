@@ -123,6 +123,9 @@ class FollowLine(MissionBehaviour):
         speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / full_scale))
         if self._ahead_cfg is not None and state.frame is not None:
             speed = min(speed, self._curve_speed(state.frame.image, line.position_px))
+        if self.cfg.wheel_limit:  # the outer wheel turns at speed + |angular| x half the track: at most max_linear
+            turn = min(abs(angular), self.hal.max_angular) / self.hal.max_angular
+            speed = min(speed, self.hal.max_linear * (1.0 - turn))
         self._command(speed, angular)
         self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING

@@ -70,6 +70,7 @@ line_following:
   cruise_speed: 0.26      # the top speed on straights
   look_ahead: {start_deg: 4, full_deg: 12, curve_speed: 0.22}   # slower where the camera sees the tape bend
   hand_over: moving        # a patch read takes the wheels on the move (no stop for a tick)
+  wheel_limit: true        # no wheel asked for more than 0.26 m/s: slower while turning
   setpoint_m: 0.0
   slow_down: 0.5          # at full_scale_m (0.084 m) off the line
   lost_line:              # straight on for 4 s (bridges a gap), then search; fail, stopped, if not found

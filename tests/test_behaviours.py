@@ -175,9 +175,11 @@ def _curve_start(world) -> float:
     return float(world.path_s[int(np.argmax(curvature > 0.5)) + 1])
 
 
-def _speeds_up_to_the_curve(sim_rig, look_ahead: dict | None) -> tuple[float, list[tuple[float, float]]]:
-    """The curve's start and (metres along the tape, forward command) per tick, following the line to it."""
-    lf = {**FAST["line_following"], "look_ahead": look_ahead}  # None: none (lab.yaml has one)
+def _speeds_up_to_the_curve(sim_rig, look_ahead: dict | None, wheel_limit: bool = False,
+                            commands: list | None = None) -> tuple[float, list[tuple[float, float]]]:
+    """The curve's start and (metres along the tape, forward command) per tick, following the line to it
+    (and into it); ``commands`` collects the (forward, turn) commands."""
+    lf = {**FAST["line_following"], "look_ahead": look_ahead, "wheel_limit": wheel_limit}  # None: none
     rig = sim_rig(LAB, seed=1, overrides={**BEFORE_THE_CURVE, "line_following": lf})
     curve = _curve_start(rig.world)
     assert curve == pytest.approx(0.5, abs=0.05)
@@ -187,6 +189,8 @@ def _speeds_up_to_the_curve(sim_rig, look_ahead: dict | None) -> tuple[float, li
     def at(r) -> bool:
         p = r.hal.true_pose
         out.append((_along(r.world, p.x, p.y), r.hal.last_command[0]))
+        if commands is not None:
+            commands.append(r.hal.last_command)
         return out[-1][0] > curve + 0.3
 
     rig.run(follow, seconds=6.0, until=at, stop_on_completion=False)
@@ -208,6 +212,17 @@ def test_line_following_slows_before_a_curve_the_camera_sees_and_cruises_on_the_
     # without look_ahead the robot meets the curve at the top speed (less the error slow-down)
     _, blind = _speeds_up_to_the_curve(sim_rig, None)
     assert min(v for s, v in blind if at - 0.1 < s < at) > 0.24
+
+
+def test_with_wheel_limit_no_wheel_is_asked_for_more_than_the_top_speed_in_a_curve(sim_rig) -> None:
+    """A TurtleBot3's wheels top out at 0.26 m/s: turning at the top speed asks the outer wheel for more."""
+    def worst(limit: bool) -> float:
+        commands: list = []
+        _speeds_up_to_the_curve(sim_rig, None, wheel_limit=limit, commands=commands)
+        return max(abs(v) / 0.26 + abs(w) / 1.82 for v, w in commands)  # the outer wheel over its top speed
+
+    assert worst(False) > 1.1  # the curve at 0.26 m/s: the outer wheel asked for 10% over its limit or more
+    assert worst(True) <= 1.0 + 1e-9
 
 
 def test_a_delivery_turn_runs_at_the_full_rate_and_brakes_at_the_set_deceleration(sim_rig) -> None:
