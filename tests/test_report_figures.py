@@ -78,7 +78,8 @@ def test_the_speed_profile_covers_the_run_and_tells_straights_curves_patches_and
     # a straight is driven at the logged mission's line_following.cruise_speed, a delivery turns in place
     cruise = yaml.safe_load(log.start["mission_yaml"])["line_following"]["cruise_speed"]
     assert table["straight"][0] == pytest.approx(cruise, abs=0.015)
-    assert table["delivery"][0] < 0.02 and table["delivery"][1] > 3 * 2 * math.radians(90) / 1.82
+    # in place but for the braking from the cruise speed (a few centimetres each)
+    assert table["delivery"][2] < 0.1 * 3 and table["delivery"][1] > 3 * 2 * math.radians(90) / 1.82
     # the delivery ticks are the Deliver branch's: each delivery decided starts one
     starts = [e["t"] for e in log.events("delivery_started")]
     parts = [profile.part[np.searchsorted(profile.t, t) + 1] for t in starts]
