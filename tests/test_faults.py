@@ -283,7 +283,9 @@ def test_a_gap_in_the_tape_is_crossed_by_searching_ahead() -> None:
 
 
 def test_a_turn_too_sharp_for_the_controller_is_recovered_by_sweeping() -> None:
-    result, hal = run_lab({}, {"line_following": {"cruise_speed": 0.26, "slow_down": 0.0},
+    # without wheel_limit (lab.yaml's own line following slows for the turn and keeps the tape round this corner)
+    result, hal = run_lab({}, {"line_following": {"cruise_speed": 0.26, "slow_down": 0.0, "wheel_limit": False,
+                                                  "look_ahead": None},
                                "sim": {"world": {"corner_radius_m": 0.06}}}, targets=[4])
     assert_recovered(result, hal)
     searches = events(result, "search_started")
