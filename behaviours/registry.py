@@ -228,9 +228,8 @@ def spacing_model(cfg: Localization, c: BuildContext) -> SpacingModel | None:
         return None
     n = c.n_offices
     if odo.spacing_m == "world":
-        if c.world_spacing_m is None:
-            raise ConfigError("'world' takes the spacing from the simulated world, and there is none here: give "
-                              "the measured distances between patches", field="localization.odometry.spacing_m")
+        if c.world_spacing_m is None:  # no simulated world (a robot-only mission): colours alone
+            return None
         spacing = list(c.world_spacing_m)
     else:
         spacing = list(odo.spacing_m)

@@ -14,7 +14,9 @@ from hal.backends import (
     backend_names,
     get_backend,
 )
+from hal.errors import ConfigError
 from hal.sim.config import CAMERA_GEOMETRY, GeneratedWorld
+from hal.sim.spacing import world_spacing
 from missions.calibration_file import attach_calibration
 from missions.errors import MissionError
 from missions.limits import check_floor_image
@@ -113,6 +115,7 @@ def resolve(spec: Mission, positions: PositionIndex, path: Path, *, calibration_
                    "robot", "backend")
     missing_capability(spec, get_backend(spec.robot.backend), fail)  # e.g. a lift guard on a robot with no IMU
     noted(_check_state_model, spec, fail)
+    noted(_check_odometry_spacing, spec, len(colours), fail)
     noted(_check_measurement_model, spec, set(colours), known, fail)
     noted(_check_one_camera, positions, fail)
     noted(_check_bands, spec, fail)
@@ -216,6 +219,25 @@ def _check_faults(spec: Mission, n_offices: int, fail: Any) -> None:
         if stain.colour not in spec.sim.palette:
             raise fail(f"unknown colour '{stain.colour}'; expected one of {', '.join(spec.sim.palette)} (sim.palette)",
                        "sim", "faults", "false_patches", i, "colour")
+
+
+def _check_odometry_spacing(spec: Mission, n_offices: int, fail: Any) -> None:
+    """``localization.odometry.spacing_m``: one distance per office, or ``world`` over a world that has them."""
+    odometry = spec.localization.odometry
+    if odometry is None:
+        return
+    field = ("localization", "odometry", "spacing_m")
+    if odometry.spacing_m != "world":
+        if len(odometry.spacing_m) != n_offices:
+            raise fail(f"expected {n_offices} distances (one per office, from its patch to the next, the last back "
+                       f"to the first), found {len(odometry.spacing_m)}", *field)
+        return
+    if spec.sim is None:
+        return  # on the robot 'world' means colours alone (run-mission says so): there is no simulated world
+    try:
+        world_spacing(n_offices, spec.sim)
+    except ConfigError as exc:
+        raise fail(exc.detail, *field) from None
 
 
 def _check_state_model(spec: Mission, fail: Any) -> None:

@@ -18,7 +18,7 @@ holds runs, so the guard and the stop condition always take priority::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -74,6 +74,20 @@ def new_state(mission: LoadedMission) -> MissionState:
 
 def _seq(name: str, children: list[py_trees.behaviour.Behaviour], memory: bool) -> py_trees.composites.Sequence:
     return py_trees.composites.Sequence(name=name, memory=memory, children=children)
+
+
+def on_the_robot(mission: LoadedMission) -> tuple[LoadedMission, str]:
+    """The mission as a real robot runs it, and a warning ("" if none). ``localization.odometry.spacing_m:
+    world`` is the simulated world's spacing, which says nothing of the lab the robot is in: on the robot
+    the filter localizes on colours alone (as without the section) until measured distances are given."""
+    odometry = mission.spec.localization.odometry
+    if odometry is None or odometry.spacing_m != "world":
+        return mission, ""
+    localization = mission.spec.localization.model_copy(update={"odometry": None})
+    spec = mission.spec.model_copy(update={"localization": localization})
+    return replace(mission, spec=spec), (
+        f"{mission.where('localization', 'odometry', 'spacing_m')}: localization.odometry.spacing_m is 'world', the simulator's patch spacing; on the robot the filter "
+        f"localizes on colours alone (give the {mission.n_offices} measured distances between patches to use odometry)")
 
 
 def build_context(mission: LoadedMission) -> BuildContext:

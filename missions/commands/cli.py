@@ -18,7 +18,7 @@ from behaviours.state import MissionState
 from hal.base import Backend
 from hal.errors import one_line
 from localization.map_limits import readings_to_localize_at_best
-from missions.backends import open_backend
+from missions.backends import backend_entry, open_backend
 from missions.commands.status_line import StatusLine
 from missions.errors import (
     HANDLED,
@@ -49,15 +49,21 @@ def make_backend(mission: LoadedMission, *, force_sim: bool, seed: int, realtime
 class Progress:
     """Human progress lines on stderr: one per patch, delivery and guard event."""
 
-    def __init__(self, mission: LoadedMission, stream: Any = sys.stderr, enabled: bool = True,
-                 status: StatusLine | None = None) -> None:
+    def __init__(self, mission: LoadedMission, stream: Any = None, enabled: bool = True,
+                 status: StatusLine | None = None, warnings: tuple[str, ...] = ()) -> None:
         self.mission = mission
-        self.stream = stream
+        self.stream = stream if stream is not None else sys.stderr  # today's stderr, not the one at import
         self.enabled = enabled
         self.status = status  # the live line on a terminal (None when stderr is not one)
+        # said once the run is under way (first tick, --quiet or not), so a robot that fails to
+        # start is still one error line
+        self.warnings = list(warnings)
         self._seen = 0
 
     def __call__(self, state: MissionState, t: float) -> None:
+        for warning in self.warnings:
+            print(f"run-mission: warning: {warning}", file=self.stream)
+        self.warnings.clear()
         if not self.enabled:
             return
         for when, kind, data in state.events[self._seen:]:
@@ -215,14 +221,18 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
     backend: Backend | None = None
     try:
         mission = load_mission(args.mission)
-        from missions.compiler import compile_mission
+        from missions.compiler import compile_mission, on_the_robot
 
+        warnings: tuple[str, ...] = ()
+        if not (args.sim or backend_entry(mission).simulated):
+            mission, warning = on_the_robot(mission)
+            warnings = (warning,) if warning else ()
         compiled = compile_mission(mission)
         backend = make_backend(mission, force_sim=args.sim, seed=args.seed, realtime=args.realtime,
                                port=args.port, camera=args.camera)
         live = None if args.quiet or not sys.stderr.isatty() else StatusLine(
             mission.labels, sys.stderr, simulated=args.sim or mission.spec.robot.backend == "sim")
-        progress = Progress(mission, enabled=not args.quiet, status=live)
+        progress = Progress(mission, enabled=not args.quiet, status=live, warnings=warnings)
         live_server = _start_live(args, mission)
         run_log = _open_run_log(args, mission, compiled, backend, argv, live_server)
         with run_log if run_log is not None else contextlib.nullcontext():
