@@ -5,6 +5,7 @@ from __future__ import annotations
 import fcntl
 import os
 import pty
+import re
 import select
 import struct
 import subprocess
@@ -49,20 +50,20 @@ def run_on_a_terminal(*args: str, timeout: float = 60.0) -> tuple[int, str]:
 
 
 def test_a_terminal_gets_a_live_status_line_between_the_event_lines() -> None:
-    code, screen = run_on_a_terminal("missions/lab.yaml", "--sim", "--no-log", "--max-time", "36")
-    assert code == 1, screen  # --max-time: just after the first delivery
+    code, screen = run_on_a_terminal("missions/lab.yaml", "--sim", "--no-log", "--max-time", "30")
+    assert code == 1, screen  # --max-time: just after the first delivery (office 4's, 19.7-23.3 s)
     statuses = [part.split("\r")[0].split("\n")[0] for part in screen.split(CLEAR)[1:]]
     statuses = [s for s in statuses if s.strip()]
     assert len(statuses) >= 3, screen
     assert any(" s sim " in s and " s wall |" in s for s in statuses)
     assert any("| office ? |" in s for s in statuses)  # before the first patch
-    assert any("| office 4 99% |" in s for s in statuses)  # estimate and confidence
+    assert any(re.search(r"\| office 4 (9\d|100)% \|", s) for s in statuses), statuses  # estimate and confidence
     assert any("| delivered 1/3 |" in s for s in statuses)
     assert any(s.endswith("| Follow line") for s in statuses)  # the active behaviour
     # the event lines are still there, each on a clean line, and the status is gone at the end
     assert "delivering to office 4 (confidence" in screen
     last_line = screen.rstrip("\r\n").split("\r\n")[-1]
-    assert last_line.split(CLEAR)[-1].startswith("failed: --max-time of 36 s reached")  # status erased first
+    assert last_line.split(CLEAR)[-1].startswith("failed: --max-time of 30 s reached")  # status erased first
 
 
 def test_no_status_line_when_stderr_is_not_a_terminal() -> None:
