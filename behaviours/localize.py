@@ -86,7 +86,7 @@ class BayesUpdate(MissionBehaviour):
         now = self.hal.now()
         filt = state.filter
         u = CONTROLS[self.cfg.control]
-        odo = self.hal.odometry()
+        odo = self.hal.odometry() if self.spacing is not None else None  # only a spacing map asks the distance
         driven = None if odo is None else state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
         step = self._distance_step(u, colour, driven)
         if step is not None and step.not_an_office > self.cfg.odometry.not_an_office_above:  # type: ignore[union-attr]

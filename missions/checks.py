@@ -232,10 +232,12 @@ def _check_odometry_spacing(spec: Mission, n_offices: int, fail: Any) -> None:
             raise fail(f"expected {n_offices} distances (one per office, from its patch to the next, the last back "
                        f"to the first), found {len(odometry.spacing_m)}", *field)
         return
-    if spec.sim is None:
-        return  # on the robot 'world' means colours alone (run-mission says so): there is no simulated world
+    if spec.sim is None or not isinstance(spec.sim.world, GeneratedWorld):
+        # on the robot 'world' means colours alone (run-mission says so); an image or Gazebo world's
+        # spacing is read from its drawing when the mission is compiled (building it here costs seconds)
+        return
     try:
-        world_spacing(n_offices, spec.sim)
+        world_spacing(["office"] * n_offices, 0, spec.sim)
     except ConfigError as exc:
         raise fail(exc.detail, *field) from None
 

@@ -28,6 +28,7 @@ from behaviours.decorators import HalTimeout
 from behaviours.tasks import RETURN
 from behaviours.registry import BuildContext, build
 from behaviours.state import MissionState, PatchTracker, TaskRun
+from hal.errors import ConfigError
 from hal.sim.spacing import world_spacing
 from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
 from missions import trees
@@ -95,7 +96,11 @@ def build_context(mission: LoadedMission) -> BuildContext:
     odometry = mission.spec.localization.odometry
     spacing = None
     if odometry is not None and odometry.spacing_m == "world" and mission.spec.sim is not None:
-        spacing = world_spacing(mission.n_offices, mission.spec.sim)  # localization.odometry: the sim world's patches
+        try:  # localization.odometry: the sim world's patches
+            spacing = world_spacing(mission.colours, mission.start_before, mission.spec.sim, mission.base_dir)
+        except ConfigError as exc:  # e.g. the drawing's patches do not fit the map
+            raise MissionError(exc.detail, where=mission.where("localization", "odometry", "spacing_m"),
+                               field=exc.field or "localization.odometry.spacing_m") from None
     return BuildContext(mission.spec, mission.colour_spec, mission.n_offices, spacing)
 
 

@@ -30,16 +30,20 @@ def test_a_spacing_list_of_the_wrong_length_is_located_at_load(tmp_path: Path) -
         load_mission(path)
 
 
-def test_world_spacing_over_an_image_world_is_located_at_load(tmp_path: Path) -> None:
+def test_world_spacing_over_an_image_world_is_read_from_its_drawing(tmp_path: Path) -> None:
+    """lab.yaml's odometry on lab_floor.yaml's drawn floor: the spacing is where the drawing has the patches
+    (it was an error: 'world' knew only generated worlds, so lab.yaml could not run on a drawing)."""
     floor = yaml.safe_load((ROOT / "missions" / "lab_floor.yaml").read_text())
 
     def edit(d):
         d["sim"]["world"] = floor["sim"]["world"]
         d["sim"]["world"]["image"] = str(ROOT / "missions" / floor["sim"]["world"]["image"])
-    path = _mission(tmp_path, edit)
-    with pytest.raises(MissionError, match=r"m\.yaml:\d+:\d+: localization\.odometry\.spacing_m: 'world' takes the "
-                                           r"spacing from a generated world"):
-        load_mission(path)
+    mission = load_mission(_mission(tmp_path, edit))
+    spacing = build_context(mission).world_spacing_m
+    assert spacing is not None and len(spacing) == 12 and min(spacing) > 0.3
+    generated = build_context(load_mission(ROOT / "missions" / "lab.yaml")).world_spacing_m
+    assert spacing != generated  # the drawing's own, not the generated loop's
+    compile_mission(mission)
 
 
 def test_on_the_robot_world_spacing_is_colours_alone_and_said(tmp_path: Path, capsys) -> None:

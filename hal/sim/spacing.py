@@ -2,12 +2,14 @@
 
 For ``localization.odometry.spacing_m: world``. A generated world places its patches from its
 spec alone (:func:`hal.sim.world_generated.place_on_straights`), so the spacing is computed
-without painting the floor.
+without painting the floor; an image or Gazebo world is built to find its patches.
 """
 
 from __future__ import annotations
 
 import functools
+import pathlib
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,21 +21,29 @@ from hal.sim.world_generated import RoundedLoop, fitting_patch_length, place_on_
 FIELD = "localization.odometry.spacing_m"
 
 
-def world_spacing(n_offices: int, sim: SimSpec) -> tuple[float, ...]:
-    """Patch-centre to next patch-centre arc length (metres) for each of the ``n_offices`` offices."""
-    return _spacing(n_offices, sim.model_dump_json())
+def world_spacing(offices: Sequence[str], start_before: int, sim: SimSpec,
+                  base_dir: str | pathlib.Path = ".") -> tuple[float, ...]:
+    """Patch-centre to next patch-centre arc length (metres) for each office of ``offices`` (colour
+    names in map order). A generated world's comes from its spec; an image or Gazebo world's from
+    the patches found on its drawing (the world is built once per process for this)."""
+    return _spacing(tuple(offices), start_before, sim.model_dump_json(), str(base_dir))
 
 
 @functools.lru_cache(maxsize=32)
-def _spacing(n_offices: int, sim_json: str) -> tuple[float, ...]:
+def _spacing(offices: tuple[str, ...], start_before: int, sim_json: str, base_dir: str) -> tuple[float, ...]:
     sim = SimSpec.model_validate_json(sim_json)
     if sim.randomize is not None:
         sim = randomized_spec(sim)
+    n_offices = len(offices)
     g = sim.world
     if not isinstance(g, GeneratedWorld):
-        raise ConfigError(f"'world' takes the spacing from a generated world (sim.world kind generated), this "
-                          f"mission's is {g.kind!r}: give the measured distances between patches, one per office",
-                          field=FIELD)
+        from hal.sim.worlds import build_world  # an image or Gazebo world: where its drawing has the patches
+
+        world = build_world(list(offices), start_before, sim, pathlib.Path(base_dir))
+        centres = np.array([patch.centre_s for patch in world.patches], dtype=float)
+        total = world.loop_length_m
+        ahead = np.mod(np.roll(centres, -1) - centres, total)
+        return tuple(float(v) if v > 0 else total for v in ahead)
     loop = RoundedLoop(g.width_m, g.height_m, g.corner_radius_m)
     length = fitting_patch_length(loop, n_offices, g.patch_length_m) if sim.randomize is not None else g.patch_length_m
     centres = place_on_straights(loop, n_offices, length)
