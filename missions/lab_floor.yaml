@@ -57,6 +57,8 @@ localization:
   mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
     min_evidence_ratio: 0.15
     relocalize_mix: 0.5
+  odometry:               # the distance driven between patches against the drawing's patch spacing: after a
+    spacing_m: world      # line search the distance tells office 8 from blue office 9 (on a robot: colours alone)
 
 line_following:
   error: m                # the line's sideways offset on the floor through robot.camera: these gains hold for any

@@ -261,3 +261,19 @@ def test_the_benchmark_resolution_runs_set_the_one_camera() -> None:
     result = cost.resolution(160, seconds=0.5)
     assert (result["width"], result["height"]) == (160, 120)
     assert result["failure"] is None and result["sim_s"] == pytest.approx(0.5)
+
+
+def test_lab_floor_after_a_line_search_still_delivers_office_8_on_the_first_lap(tmp_path: Path) -> None:
+    """picam-v2 straight down, seed 7 (benchmarks/camera_sweep.py): office 7's patch, crossed straight on a
+    curve, leaves the robot beside the tape and a line search follows; office 8's reading then stayed at
+    0.50, since office 9 is blue too, and office 8 was delivered a lap later (180 s). The drawing's patch
+    spacing in the filter (lab_floor.yaml's localization.odometry) tells the two apart."""
+    data = yaml.safe_load((ROOT / "missions" / "lab_floor.yaml").read_text())
+    data["robot"]["camera"] = {"preset": "picam-v2", "mount": {"pitch_deg": 90}}
+    data["sim"]["world"]["image"] = str(ROOT / "missions" / data["sim"]["world"]["image"])
+    path = tmp_path / "floor.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    summary, state = run_lab(path, seed=7)
+    assert [kind for _, kind, _ in state.events if kind == "search_started"]  # the situation of the report
+    assert summary["outcome"] == "completed" and [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
+    assert summary["false_deliveries"] == [] and summary["sim_time_s"] < 120, summary["sim_time_s"]
