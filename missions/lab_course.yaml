@@ -58,6 +58,8 @@ localization:
   mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
     min_evidence_ratio: 0.15
     relocalize_mix: 0.5
+  odometry:               # the distance driven between patches against the Gazebo ground's patch spacing
+    spacing_m: world      # (on a robot: colours alone)
 
 line_following:
   error: m                # the line's sideways offset on the floor through robot.camera: these gains hold for any

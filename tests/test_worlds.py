@@ -441,3 +441,18 @@ def test_shipped_missions_deliver_on_a_gazebo_course(course_model: pathlib.Path,
     assert summary["delivered"] == [4, 6, 8]
     assert [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
     assert summary["false_deliveries"] == [] and summary["missed_targets"] == []
+
+
+def test_the_shipped_course_mission_delivers_on_its_first_lap_on_seed_2() -> None:
+    """lab_course.yaml seed 2 delivered office 8 a lap later (176.9 s): after office 7 its reading stayed
+    ambiguous with blue office 9. The Gazebo ground's patch spacing in the filter (localization.odometry,
+    spacing_m: world) tells them apart: 82.75 s."""
+    from missions.backends import open_backend
+    from missions.compiler import compile_mission
+    from missions.loader import load_mission
+    from missions.runner import run_mission
+
+    mission = load_mission(MISSIONS / "lab_course.yaml")
+    summary = run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=2)).summary()
+    assert summary["outcome"] == "completed" and [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
+    assert summary["false_deliveries"] == [] and summary["sim_time_s"] < 120, summary["sim_time_s"]
