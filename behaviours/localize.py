@@ -104,7 +104,7 @@ class BayesUpdate(MissionBehaviour):
             filt.predict(u)
             if state.search_moved:  # a line search drove along the loop: maybe one office more, or one less
                 filt.shift_mix(SEARCH_SHIFT)
-        state.search_moved = False
+        state.search_moved = state.searched = False
         verdict = self.detector.check(filt.predictive(), colour) if self.detector is not None else None
         filt.update(colour)
         mismatch = self.cfg.mismatch
@@ -150,7 +150,7 @@ class BayesUpdate(MissionBehaviour):
             return None
         if state.updates_at_lift is not None and state.updates_at_lift >= len(state.updates):
             return None  # carried since the last reading: the distance says nothing about the loop
-        extra = odometry.search_sigma_m if state.search_moved else 0.0
+        extra = odometry.search_sigma_m if state.search_moved or state.searched else 0.0
         step = state.filter.predict_distance(u, driven - state.reading_distance, self.spacing, colour,
                                              extra_sigma_m=extra,
                                              allow_not_an_office=state.not_an_office < odometry.max_not_an_office)

@@ -302,16 +302,16 @@ register(NodeType("CrossPatch", CrossPatch, lambda n, p, c: CrossPatch(n, p), Cr
                   summary="straight across a patch until the tape is back"))
 register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p), LineSearch,
                   "line_following.lost_line.search", reads=("line_lost_crossing", "line_seen", "line", "frame"),
-                  writes=("line_lost_crossing", "searching", "search_moved", "failure", "events"),
+                  writes=("line_lost_crossing", "searching", "search_moved", "searched", "failure", "events"),
                   summary="back up, sweep, drive on"))
 register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNode(n, p), DoubleCheck, "double_check",
                   reads=("new_frame", "colour"), writes=("last_checked_colour", "tracker", "events"),
                   summary="creep, then a majority of fresh readings"))
 register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p, spacing_model(p, c)), Localization,
                   "localization",
-                  reads=("last_checked_colour", "search_moved", "updates_at_lift", "deliveries", "targets",
+                  reads=("last_checked_colour", "search_moved", "searched", "updates_at_lift", "deliveries", "targets",
                          "reading_distance", "not_an_office"),
-                  writes=("tracker", "filter", "search_moved", "updates", "pending", "tasks", "events", "odometer",
+                  writes=("tracker", "filter", "search_moved", "searched", "updates", "pending", "tasks", "events", "odometer",
                           "reading_distance", "not_an_office"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),

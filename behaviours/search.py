@@ -113,6 +113,7 @@ class SearchLine(MissionBehaviour):
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
             self._legs = [("ahead", self.cfg.ahead_m)]
         state.searching = self._legs[0][0] != "ahead"
+        state.searched = True  # backing up, sweeping and creeping: the odometer's distance is off the loop's
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
 

@@ -143,6 +143,7 @@ class MissionState:
     lifted: bool = False  # the IMU says the robot is off the floor (safety.lift)
     updates_at_lift: int | None = None  # len(updates) when it was last lifted (None: never lifted)
     search_moved: bool = False  # a line search drove along the loop since the last Bayes update
+    searched: bool = False  # a line search ran since the last Bayes update: the distance driven is less sure
     odometer: Odometer = field(default_factory=Odometer)  # distance driven (odometry), fed every tick
     reading_distance: float | None = None  # odometer at the last patch reading used (localization.odometry)
     not_an_office: int = 0  # readings in a row judged not an office (a stain) by the distance driven

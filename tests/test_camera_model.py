@@ -263,17 +263,20 @@ def test_the_benchmark_resolution_runs_set_the_one_camera() -> None:
     assert result["failure"] is None and result["sim_s"] == pytest.approx(0.5)
 
 
-def test_lab_floor_after_a_line_search_still_delivers_office_8_on_the_first_lap(tmp_path: Path) -> None:
-    """picam-v2 straight down, seed 7 (benchmarks/camera_sweep.py): office 7's patch, crossed straight on a
+@pytest.mark.parametrize("seed", [7, 15])
+def test_lab_floor_after_a_line_search_still_delivers_office_8_on_the_first_lap(tmp_path: Path, seed: int) -> None:
+    """picam-v2 straight down (benchmarks/camera_sweep.py). Seed 7: office 7's patch, crossed straight on a
     curve, leaves the robot beside the tape and a line search follows; office 8's reading then stayed at
     0.50, since office 9 is blue too, and office 8 was delivered a lap later (180 s). The drawing's patch
-    spacing in the filter (lab_floor.yaml's localization.odometry) tells the two apart."""
+    spacing in the filter (lab_floor.yaml's localization.odometry) tells the two apart. Seed 15: with
+    the spacing, the distance driven through a search and a lost line (1.23 m for a 1.12 m gap) re-localized
+    and office 8 waited a lap (187 s); a search since the last reading now widens the distance's error."""
     data = yaml.safe_load((ROOT / "missions" / "lab_floor.yaml").read_text())
     data["robot"]["camera"] = {"preset": "picam-v2", "mount": {"pitch_deg": 90}}
     data["sim"]["world"]["image"] = str(ROOT / "missions" / data["sim"]["world"]["image"])
     path = tmp_path / "floor.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
-    summary, state = run_lab(path, seed=7)
+    summary, state = run_lab(path, seed=seed)
     assert [kind for _, kind, _ in state.events if kind == "search_started"]  # the situation of the report
     assert summary["outcome"] == "completed" and [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
     assert summary["false_deliveries"] == [] and summary["sim_time_s"] < 120, summary["sim_time_s"]

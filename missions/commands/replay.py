@@ -330,6 +330,8 @@ class _Replayer:
             if done is not None:
                 delivered_at.append(done.time)
             paused_before = bool(tick.get("delivering") or tick.get("searching") or tick.get("lifted"))
+            if tick.get("searching"):  # as SearchLine marks it: the distance to the next reading is less sure
+                state.searched = True
             if tick.get("floor_seen") is not None:
                 floor_before = tick["floor_seen"]
         return [PatchReading(u.index, run_time.get(u.time, u.time), u.reading, u.office, u.probability, u.true_office,
