@@ -40,15 +40,18 @@ def _spacing(offices: tuple[str, ...], start_before: int, sim_json: str, base_di
         from hal.sim.worlds import build_world  # an image or Gazebo world: where its drawing has the patches
 
         world = build_world(list(offices), start_before, sim, pathlib.Path(base_dir))
-        centres = np.array([patch.centre_s for patch in world.patches], dtype=float)
-        total = world.loop_length_m
-        ahead = np.mod(np.roll(centres, -1) - centres, total)
-        return tuple(float(v) if v > 0 else total for v in ahead)
+        return _ahead(np.array([patch.centre_s for patch in world.patches], dtype=float), world.loop_length_m)
     loop = RoundedLoop(g.width_m, g.height_m, g.corner_radius_m)
     length = fitting_patch_length(loop, n_offices, g.patch_length_m) if sim.randomize is not None else g.patch_length_m
     centres = place_on_straights(loop, n_offices, length)
     if len(centres) != n_offices:
         raise ConfigError(f"the patches of {n_offices} offices do not fit this world, so it has no spacing map",
                           field=FIELD)
-    ahead = np.mod(np.roll(centres, -1) - centres, loop.total)
-    return tuple(float(v) if v > 0 else loop.total for v in ahead)
+    return _ahead(np.asarray(centres, dtype=float), loop.total)
+
+
+def _ahead(centres: np.ndarray, total: float) -> tuple[float, ...]:
+    """From each patch centre (arc length, map order) to the next, round a loop of ``total`` metres
+    (a single office: the whole loop)."""
+    ahead = np.mod(np.roll(centres, -1) - centres, total)
+    return tuple(float(v) if v > 0 else total for v in ahead)
