@@ -223,15 +223,16 @@ def run_mission_main(argv: Sequence[str] | None = None) -> int:
         mission = load_mission(args.mission)
         from missions.compiler import compile_mission, on_the_robot
 
+        simulated = args.sim or backend_entry(mission).simulated
         warnings: tuple[str, ...] = ()
-        if not (args.sim or backend_entry(mission).simulated):
+        if not simulated:
             mission, warning = on_the_robot(mission)
             warnings = (warning,) if warning else ()
         compiled = compile_mission(mission)
         backend = make_backend(mission, force_sim=args.sim, seed=args.seed, realtime=args.realtime,
                                port=args.port, camera=args.camera)
         live = None if args.quiet or not sys.stderr.isatty() else StatusLine(
-            mission.labels, sys.stderr, simulated=args.sim or mission.spec.robot.backend == "sim")
+            mission.labels, sys.stderr, simulated=simulated)
         progress = Progress(mission, enabled=not args.quiet, status=live, warnings=warnings)
         live_server = _start_live(args, mission)
         run_log = _open_run_log(args, mission, compiled, backend, argv, live_server)
