@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 from typing import Any
 
@@ -9,7 +10,7 @@ import py_trees
 
 from behaviours.base import MissionBehaviour
 from behaviours.config import DoubleCheck as DoubleCheckSpec
-from behaviours.state import DeliveryRecord, PatchUpdate
+from behaviours.state import DeliveryRecord, Doubt, PatchUpdate
 from localization.bayes import CONTROLS
 from localization.config import Localization
 from localization.mismatch import MismatchDetector
@@ -88,6 +89,8 @@ class BayesUpdate(MissionBehaviour):
         u = CONTROLS[self.cfg.control]
         odo = self.hal.odometry() if self.spacing is not None else None  # only a spacing map asks the distance
         driven = None if odo is None else state.odometer.observe(odo.x, odo.y, odo.theta, odo.stamp)
+        self._second_look(u, colour, driven, now)
+        detector_before, origin_before = copy.copy(self.detector), state.reading_distance
         step = self._distance_step(u, colour, driven)
         if step is not None and step.not_an_office > self.cfg.odometry.not_an_office_above:  # type: ignore[union-attr]
             filt.undo_predict()  # a stain between offices: the belief and the distance origin stay
@@ -117,19 +120,25 @@ class BayesUpdate(MissionBehaviour):
             filt.relocalize(mismatch.relocalize_mix)
             state.event(now, "relocalize", reading=colour, distance_m=round(step.distance, 4),
                         agreement=round(step.agreement, 6))
+        doubtful = step is not None and step.not_an_office > self.cfg.odometry.second_look_above  # type: ignore[union-attr]
         estimate = filt.estimate()
         truth = self.hal.ground_truth()
         true_office = truth.office_under_camera if truth is not None else None
+        if doubtful:
+            state.doubt = Doubt(colour, now, step.not_an_office, filt.before_predict(), origin_before,  # type: ignore[union-attr]
+                                detector_before, true_office)
         update = PatchUpdate(len(state.updates) + 1, now, colour, estimate.office, estimate.probability,
                              state.filter.belief.copy(), true_office)
         state.updates.append(update)
         moved = {} if step is None else {"distance_m": round(step.distance, 4),
                                           "passed": {k: round(p, 4) for k, p in step.passed.items() if p >= 1e-4}}
         state.event(now, "bayes_update", reading=colour, office=estimate.office,
-                    probability=estimate.probability, true_office=true_office, **moved)
+                    probability=estimate.probability, true_office=true_office, **moved,
+                    **({"not_an_office": round(step.not_an_office, 6)} if doubtful else {}))  # type: ignore[union-attr]
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
         deliverable = (
-            state.task_here(estimate.office) is not None
+            not doubtful  # maybe a stain: the next reading decides
+            and state.task_here(estimate.office) is not None
             and estimate.probability > self.cfg.deliver_confidence  # the report's `self.conf > 0.5`
             and self._agreeing_readings() >= self.cfg.min_updates
         )
@@ -141,6 +150,33 @@ class BayesUpdate(MissionBehaviour):
             state.event(now, "delivery_started" if kind == "deliver" else "task_started", office=estimate.office,
                         confidence=estimate.probability, true_office=true_office, task=task, task_kind=kind)
         return Status.SUCCESS
+
+    def _second_look(self, u: int, colour: str, driven: float | None, now: float) -> None:
+        """Decide the last reading's doubt with this one: if the two readings and the distances fit better
+        with it as a stain, take it back (belief, distance origin and mismatch count as before it)."""
+        state, odometry = self.state, self.cfg.odometry
+        doubt, state.doubt = state.doubt, None
+        if doubt is None or odometry is None or self.spacing is None or driven is None or doubt.origin is None:
+            return
+        if state.reading_distance is None or (state.updates_at_lift is not None
+                                              and state.updates_at_lift >= len(state.updates)):
+            return  # carried since: the distance says nothing
+        extra = odometry.search_sigma_m if state.search_moved or state.searched else 0.0
+        filt = state.filter
+        as_office = filt.distance_evidence(filt.belief, u, driven - state.reading_distance, self.spacing, colour,
+                                           extra_sigma_m=extra)
+        as_stain = filt.distance_evidence(doubt.belief, u, driven - doubt.origin, self.spacing, colour,
+                                          extra_sigma_m=extra)
+        office = (1.0 - doubt.not_an_office) * as_office.evidence
+        stain = doubt.not_an_office * as_stain.evidence
+        if not stain > office:
+            return
+        filt.belief = doubt.belief.copy()
+        state.reading_distance = doubt.origin
+        state.not_an_office += 1
+        self.detector = doubt.detector
+        state.event(now, "not_an_office", reading=doubt.colour, read_at=round(doubt.time, 4), second_look=True,
+                    probability=round(stain / (stain + office), 6), true_office=doubt.true_office)
 
     def _distance_step(self, u: int, colour: str, driven: float | None) -> DistanceStep | None:
         """Predict with the distance driven since the last accepted reading (None: colours alone, when

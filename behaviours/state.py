@@ -19,6 +19,20 @@ from perception.fit import CalibrationFit
 from perception.line import LineObservation
 
 
+@dataclass(frozen=True)
+class Doubt:
+    """A reading taken as an office that may have been a stain, and what was before it, so the next
+    reading can take it back (behaviours/localize.py, localization.odometry.second_look_above)."""
+
+    colour: str
+    time: float
+    not_an_office: float  # its probability of not being an office, when it was read
+    belief: np.ndarray  # the belief before it
+    origin: float | None  # the odometer at the reading before it
+    detector: Any  # the mismatch detector before it (a copy), or None
+    true_office: int | None = None  # the simulator's truth under the camera when it was read
+
+
 @dataclass
 class PatchTracker:
     """Debounces colour readings into patch episodes (enter after N colour frames, leave after M 'nothing')."""
@@ -147,6 +161,7 @@ class MissionState:
     odometer: Odometer = field(default_factory=Odometer)  # distance driven (odometry), fed every tick
     reading_distance: float | None = None  # odometer at the last patch reading used (localization.odometry)
     not_an_office: int = 0  # readings in a row judged not an office (a stain) by the distance driven
+    doubt: Doubt | None = None  # the last reading, taken as an office but maybe a stain: the next one decides
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
     # localization and delivery

@@ -104,6 +104,18 @@ class LoopBayesFilter:
             self.belief = predicted
         return verdict
 
+    def distance_evidence(self, belief: np.ndarray, u: int, distance: float, model: SpacingModel, reading: str, *,
+                          extra_sigma_m: float = 0.0, allow_not_an_office: bool = True) -> DistanceStep:
+        """:meth:`predict_distance`'s verdict for ``belief`` instead of the filter's own, changing nothing:
+        what a reading at ``distance`` would say had the belief been ``belief``."""
+        likelihood = self._likelihood[reading]
+        return distance_step(belief, self._transition[u], model, distance, likelihood, float(likelihood.mean()),
+                             extra_sigma_m=extra_sigma_m, allow_not_an_office=allow_not_an_office)[1]
+
+    def before_predict(self) -> np.ndarray:
+        """The belief before the last :meth:`predict_distance`."""
+        return self._before_predict.copy()
+
     def undo_predict(self) -> np.ndarray:
         """Back to the belief before the last :meth:`predict_distance` (the reading was not an office)."""
         self.belief = self._before_predict.copy()

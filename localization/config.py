@@ -76,6 +76,11 @@ class Odometry(Strict):
         0.5, description="A reading whose posterior probability of not being an office is above this is not used: "
         "belief and distance stay as the last office left them."
     )
+    second_look_above: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(
+        0.05, description="A reading taken as an office whose probability of not being one is above this is "
+        "looked at again with the next reading: if the two fit better with it as a stain (the belief and the "
+        "distance as before it), it is taken back. Such a reading never starts a delivery."
+    )
     max_not_an_office: Annotated[int, Field(ge=1, le=10)] = Field(
         2, description="After this many readings in a row judged not an office, the next one is used on its "
         "colour alone (the odometry may have slipped, or the robot been carried)."

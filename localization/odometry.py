@@ -75,6 +75,9 @@ class DistanceStep:
     #: is, near 0 when none does (the mismatch test's counterpart for the distance: a confident belief
     #: that drove a gap it says is not there, as after a teleport).
     agreement: float = 1.0
+    #: p(distance, reading | belief), up to a constant: how well the belief explains this reading at this
+    #: distance, office or stain (0 when nothing fits). Two beliefs' evidences for the same reading compare.
+    evidence: float = 0.0
 
 
 class SpacingModel:
@@ -149,6 +152,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
     wsum = sum(weights.values())
     passed = {k: w / wsum for k, w in weights.items()} if wsum > 0 else {}
     agreement = float(belief @ best)
+    verdict = DistanceStep(distance, True, p_stain, passed, agreement, total)
     if not out.sum() > 0:
-        return belief, DistanceStep(distance, True, p_stain, passed, agreement)
-    return out / out.sum(), DistanceStep(distance, True, p_stain, passed, agreement)
+        return belief, verdict
+    return out / out.sum(), verdict

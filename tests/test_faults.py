@@ -258,6 +258,23 @@ def test_a_stain_just_before_a_target_neither_blocks_it_nor_takes_its_mail() -> 
     assert [d.true_office for d in result.state.deliveries] == [8] and not events(result, "relocalize")
 
 
+#: A green stain 0.78 m after office 3, in the 2.2 m gap before office 4: exactly the spacing of the
+#: short gaps, where a green office lies (1 -> 2, 4 -> 5), so the stain reads as one of them.
+STAIN_AT_A_SHORT_GAPS_LENGTH = {"false_patches": [{"after_office": 3, "at": 0.315, "colour": "green"}]}
+
+
+def test_a_stain_that_looks_like_an_office_is_taken_back_at_the_next_patch() -> None:
+    """Soak seed 27: the stain was taken as an office (p stain 0.28) and the belief moved off office 3, so
+    offices 4 and 6 were passed unrecognised every lap (600 s, targets not delivered). The next patch,
+    2.24 m after office 3, fits office 4 only with the stain as a stain: the reading is taken back, and
+    neither the stain nor the patch after it starts a delivery on its own."""
+    result, hal = run_lab(STAIN_AT_A_SHORT_GAPS_LENGTH, targets=[4], seed=27)
+    assert_recovered(result, hal)
+    (_, taken_back), = events(result, "not_an_office")
+    assert taken_back["second_look"] and taken_back["true_office"] is None and taken_back["probability"] > 0.9
+    assert [d.true_office for d in result.state.deliveries] == [4] and result.sim_time_s < 30.0
+
+
 def test_without_odometry_that_stain_takes_the_targets_mail() -> None:
     """The control for the test above: with colours alone the stain reads as office 8, as expected."""
     result, hal = run_lab(STAIN_BEFORE_8, NO_ODOMETRY, targets=[8])
