@@ -197,12 +197,15 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--labs", default="1-100", help="tuning lab seeds, e.g. 1-100 or 3,7,9")
     p.add_argument("--held-out", type=int, default=20, help=f"how many held-out labs (seeds {HELD_OUT_FIRST}...)")
+    p.add_argument("--held-out-first", type=int, default=HELD_OUT_FIRST,
+                   help="the first held-out seed: a fresh set once the earlier one has been looked at")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--report-every", type=int, default=1,
                    help="run the report's method on every N-th lab of each set only (it takes as long as the rest)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "random_labs.json"))
     args = p.parse_args()
-    sets = {"tuning": labs_from(args.labs), "held out": list(range(HELD_OUT_FIRST, HELD_OUT_FIRST + args.held_out))}
+    first = args.held_out_first
+    sets = {"tuning": labs_from(args.labs), "held out": list(range(first, first + args.held_out))}
     sets = {k: v for k, v in sets.items() if v}
     started = time.monotonic()
     done: dict[int, dict[str, Any]] = {}
