@@ -7,6 +7,7 @@ None of them blocks: a timed manoeuvre records its start on the HAL clock in
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 import py_trees
@@ -25,6 +26,64 @@ Status = py_trees.common.Status
 
 def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+#: The tape's course ahead of a patch is the straight line fitted to where the line follower saw the
+#: tape (odometry frame) over this much of the tape before the patch ...
+TRAIL_FIT_M = 0.2
+#: ... from at least this many sightings spanning at least this much tape (else: the heading at entry).
+TRAIL_MIN_POINTS = 5
+TRAIL_MIN_SPAN_M = 0.1
+#: The newest sighting must be this recent when the crossing starts (s), else the trail is stale.
+TRAIL_MAX_AGE_S = 2.0
+#: The crossing steers for the point this far ahead on the tape's fitted line (pure pursuit).
+PURSUIT_M = 0.3
+
+
+class TapeTrail:
+    """Where the line follower saw the tape, in the odometry frame: the tape's course under the next patch.
+
+    A crossing that holds the heading the robot had when the patch came into view drives off the tape
+    by the angle the line follower was weaving at then (a camera looking straight down sees 5 cm either
+    side: 5 degrees over a 0.5 m patch is enough); the tape itself, seen at the line band over the last
+    stretch, runs straight on under a patch (patches lie on straights), whatever the robot's heading.
+    """
+
+    def __init__(self) -> None:
+        self.points: deque[tuple[float, float, float]] = deque(maxlen=200)  # (time, x, y)
+
+    def clear(self) -> None:
+        self.points.clear()
+
+    def add(self, time: float, odo: Odometry, ahead: float, left: float) -> None:
+        c, s = math.cos(odo.theta), math.sin(odo.theta)
+        self.points.append((time, odo.x + ahead * c - left * s, odo.y + ahead * s + left * c))
+
+    def line(self, now: float, heading: float) -> tuple[float, float, float] | None:
+        """(x, y, direction) of the straight the tape's last TRAIL_FIT_M follows (odometry frame), None if
+        too few recent sightings; the direction is the one within 90 degrees of ``heading``."""
+        if not self.points or now - self.points[-1][0] > TRAIL_MAX_AGE_S:
+            return None
+        recent: list[tuple[float, float]] = []
+        length, last = 0.0, None
+        for _t, x, y in reversed(self.points):
+            if last is not None:
+                length += math.dist(last, (x, y))
+                if length > TRAIL_FIT_M:
+                    break
+            recent.append((x, y))
+            last = (x, y)
+        pts = np.array(recent)
+        if len(pts) < TRAIL_MIN_POINTS or float(np.linalg.norm(pts[0] - pts[-1])) < TRAIL_MIN_SPAN_M:
+            return None
+        centre = pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
+        d = vt[0]
+        direction = math.atan2(float(d[1]), float(d[0]))
+        if abs(wrap_angle(direction - heading)) > math.pi / 2:
+            direction = wrap_angle(direction + math.pi)
+        on_line = centre + float((pts[0] - centre) @ d) * d  # the newest sighting, on the fitted line
+        return float(on_line[0]), float(on_line[1]), direction
 
 
 class Halt(MissionBehaviour):
@@ -63,6 +122,7 @@ class FollowLine(MissionBehaviour):
         self._last_error: float | None = None
         self._last_time: float | None = None
         self._lost_since: float | None = None
+        self.trail = TapeTrail()  # where the tape was seen since this leaf last took over (a crossing reads it)
 
     def initialise(self) -> None:
         self._integral = 0.0  # accumulators never carry over from before a patch
@@ -70,6 +130,7 @@ class FollowLine(MissionBehaviour):
         self._last_time = None
         self._lost_since = None
         self._sent = None
+        self.trail.clear()  # a patch, a search or a delivery since: the tape is seen afresh
 
     def terminate(self, new_status: Status) -> None:
         """Pre-empted: stop the wheels, unless (hand_over 'moving') another leaf has commanded them since this
@@ -106,6 +167,8 @@ class FollowLine(MissionBehaviour):
             self._lost_since = None
         c = self.cfg.controller
         width = state.frame.image.shape[1] if state.frame is not None else 640
+        self._record_tape(line.position_px, width, state.frame.image.shape[0] if state.frame is not None else 480,
+                          state.frame.stamp if state.frame is not None else now)
         error, full_scale = self._error(line.position_px, width, state.frame.image.shape[0] if state.frame is not None else 480)
         angular = c.kp * error
         if c.kind in ("pd", "pid") and self._last_error is not None and self._last_time is not None:
@@ -129,6 +192,13 @@ class FollowLine(MissionBehaviour):
         self._command(speed, angular)
         self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING
+
+    def _record_tape(self, position_px: float, width: int, height: int, stamp: float) -> None:
+        """The tape's floor point at the line band's middle row, in the odometry frame, into the trail."""
+        odo = self.hal.odometry()
+        point = self._floor(position_px, width, height, self.band) if odo is not None else None
+        if odo is not None and point is not None:
+            self.trail.add(stamp, odo, *point)
 
     def _curve_speed(self, image: np.ndarray, near_px: float) -> float:
         """look_ahead: the speed for the bend of the tape between the line band and the look-ahead band
@@ -305,21 +375,46 @@ class CrossPatch(MissionBehaviour):
         self._start = 0.0
         self._heading: float | None = None
         self._patch_end: tuple[float, Odometry | None] | None = None  # when and where the patch ended
+        self._tape: tuple[float, float, float] | None = None  # hold_heading: the tape's straight (odometry frame)
 
     def initialise(self) -> None:
         self._start = self.hal.now()
         self._patch_end = None
         odo = self.hal.odometry()
         self._heading = odo.theta if (odo is not None and self.cfg.hold_heading) else None
+        self._tape = None
+        if self._heading is not None:
+            trail = self._trail()
+            self._tape = trail.line(self.hal.now(), self._heading) if trail is not None else None
         self._drive()
+
+    def _trail(self) -> TapeTrail | None:
+        """The tape trail of the tree's line follower (None when there is none, as in a bare test)."""
+        root: py_trees.behaviour.Behaviour = self
+        while root.parent is not None:
+            root = root.parent
+        for node in root.iterate():
+            if isinstance(node, FollowLine):
+                return node.trail
+        return None
 
     def _drive(self) -> None:
         angular = 0.0
         if self._heading is not None:
             odo = self.hal.odometry()
             if odo is not None:
-                angular = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
+                goal = self._heading if self._tape is None else self._pursue(odo, *self._tape)
+                angular = max(-0.5, min(0.5, 2.0 * wrap_angle(goal - odo.theta)))
         self.hal.command(self.cfg.speed, angular)
+
+    @staticmethod
+    def _pursue(odo: Odometry, x: float, y: float, direction: float) -> float:
+        """The heading to the point PURSUIT_M ahead on the tape's straight through (x, y), past the robot's
+        foot on it: back onto the tape and along it."""
+        c, s = math.cos(direction), math.sin(direction)
+        along = (odo.x - x) * c + (odo.y - y) * s
+        gx, gy = x + (along + PURSUIT_M) * c, y + (along + PURSUIT_M) * s
+        return math.atan2(gy - odo.y, gx - odo.x)
 
     def update(self) -> Status:
         elapsed = self.hal.now() - self._start
