@@ -227,6 +227,8 @@ def spacing_model(cfg: Localization, c: BuildContext) -> SpacingModel | None:
     if odo is None:
         return None
     n = c.n_offices
+    if odo.spacing_m == "calibration":  # not read yet: only `mission calibrate`'s lap, which has no filter
+        return None
     if odo.spacing_m == "world":
         if c.world_spacing_m is None:  # no simulated world (a robot-only mission): colours alone
             return None
@@ -310,9 +312,9 @@ register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNod
 register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p, spacing_model(p, c)), Localization,
                   "localization",
                   reads=("last_checked_colour", "search_moved", "searched", "updates_at_lift", "deliveries", "targets",
-                         "reading_distance", "not_an_office"),
+                         "reading_distance", "not_an_office", "doubt"),
                   writes=("tracker", "filter", "search_moved", "searched", "updates", "pending", "tasks", "events", "odometer",
-                          "reading_distance", "not_an_office"),
+                          "reading_distance", "not_an_office", "doubt"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
                   writes=("pending", "deliveries", "tasks", "events"), summary="mark the pending delivery done"))
