@@ -8,8 +8,12 @@ first towards the side the line was last seen on: the camera, ahead of the axle,
 arc across the tape. Tape seen at one side of the image is crept towards, steering onto it,
 until it is in the middle. If the line is lost again at the same place, what the search found
 leads nowhere (a long gap, a patch that was not recognised): the next search drives straight
-on past the place instead. If that finds nothing either, or the line is lost there a third
-time, the robot stops and the mission fails rather than wander off or shuttle for ever.
+on past the place instead, along the line as the robot followed it before its first search
+there (the sweep that found the tape may have left the robot pointing across it). If that
+finds nothing either, or the line is lost there a third time, the robot stops and the mission
+fails rather than wander off or shuttle for ever. A search cut short by another branch (a
+patch read on the way) is not a loss of its own: with the line still unseen, the next search
+goes on with the legs it had left.
 
 A search that drives along the loop (backing up, driving on) may pass a patch it does not
 read (one the changed light washed out, say) or back onto the one just read, which the
@@ -44,6 +48,10 @@ MAX_REPEATS = 2
 REPEAT_WITHIN_S = 30.0
 #: A search driving farther than this along the loop (backing up, driving on) may pass a patch unread.
 ALONG_M = 0.05
+#: A search cut short by another branch (a patch read on the way, a delivery) goes on with the legs it
+#: had left when the line is lost again within this time and REPEAT_RADIUS_M of where it stopped, with
+#: no frame showing the line in between: it had not ended, so it is not a repeat.
+RESUME_WITHIN_S = 10.0
 
 
 class LineLost(Condition):
@@ -87,10 +95,12 @@ class SearchLine(MissionBehaviour):
         self._found_at: tuple[float, float, float] | None = None  # odometry x, y and time the last search succeeded
         self._repeats = 0
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
+        self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
+        self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
-        self._found_at, self._repeats = None, 0
+        self._found_at, self._repeats, self._paused, self._along = None, 0, None, None
 
     def initialise(self) -> None:
         state = self.state
@@ -99,6 +109,16 @@ class SearchLine(MissionBehaviour):
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry; a line search needs it")
         now = self.hal.now()
+        paused, self._paused = self._paused, None
+        # a crossing that came off its patch without the line is a new place to search from (its own legs)
+        if paused is not None and self._legs and not from_crossing and self._resumes(paused, odo.x, odo.y, now):
+            self._crept, self._creeping = 0.0, False  # the legs left, from the leg's own origin and heading
+            state.searching = self._legs[0][0] != "ahead"
+            state.searched = True
+            state.event(now, "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats,
+                        resumed=True)
+            self.feedback_message = "searching for the line"
+            return
         if (self._found_at is not None and math.dist(self._found_at[:2], (odo.x, odo.y)) < REPEAT_RADIUS_M
                 and now - self._found_at[2] < REPEAT_WITHIN_S):
             self._repeats += 1
@@ -107,15 +127,27 @@ class SearchLine(MissionBehaviour):
         self._start_leg(odo.x, odo.y, odo.theta)
         self._crept, self._creeping = 0.0, False
         if self._repeats == 0:
+            seen = state.line_seen
+            self._along = seen.odometry.theta if seen is not None and seen.odometry is not None else None
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
             if from_crossing:  # off a patch beside the tape, or on one the colours no longer show: on
                 self._legs.append(("ahead", self.cfg.ahead_m))
-        else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it
+        else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it,
+            # along the line as it was followed before this place's first search, not the way the sweep
+            # that found it left the robot pointing (a wide tape is "found" well before the robot is along it)
             self._legs = [("ahead", self.cfg.ahead_m)]
+            if self._along is not None:
+                self._heading = self._along
         state.searching = self._legs[0][0] != "ahead"
         state.searched = True  # backing up, sweeping and creeping: the odometer's distance is off the loop's
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
+
+    def _resumes(self, paused: tuple[float, float, float], x: float, y: float, now: float) -> bool:
+        """Whether this search goes on with the one cut short at ``paused`` (see RESUME_WITHIN_S)."""
+        seen = self.state.line_seen
+        unseen = seen is None or seen.time <= paused[2]
+        return unseen and now - paused[2] <= RESUME_WITHIN_S and math.dist(paused[:2], (x, y)) < REPEAT_RADIUS_M
 
     def _near_legs(self, x: float, y: float, heading: float) -> list[tuple[str, float]]:
         """Back to the last sighting, then sweep, first to the side the line was on."""
@@ -194,6 +226,9 @@ class SearchLine(MissionBehaviour):
         return Status.FAILURE
 
     def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.status == Status.RUNNING and self._hal is not None:
+            odo = self._hal.odometry()  # cut short by another branch: the next search may go on with it
+            self._paused = None if odo is None else (odo.x, odo.y, self._hal.now())
         if self._state is not None:
             self._state.searching = False
         super().terminate(new_status)
