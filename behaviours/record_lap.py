@@ -61,7 +61,8 @@ class RecordLap(MissionBehaviour):
         was_on = state.tracker.on_patch
         state.tracker.observe(decision)
         if state.tracker.on_patch and not was_on:
-            state.event(now, "patch_detected", colour=decision, episode=state.tracker.episode)
+            state.event(now, "patch_detected", colour=decision, episode=state.tracker.episode,
+                        **({"distance_m": round(state.odometer.distance, 4)} if odo is not None else {}))
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
             if state.tracker.episode > self.n_offices and state.finished is None:

@@ -98,7 +98,7 @@ def calibrate(world: str, preset: str, seed: int, out: Path) -> dict[str, Any]:
     mission = variant(world, {"preset": preset}, "calibrated", out, required=False)
     frames, lap = cal.drive_lap(mission, backend(mission, seed))
     result = cal.save(mission, cal.fit(mission, frames),
-                      {"kind": "sim", "mission": world, "seed": seed, "lighting": preset}, out)
+                      {"kind": "sim", "mission": world, "seed": seed, "lighting": preset}, out, lap=lap)
     return {"file": str(out.relative_to(ROOT)), "lap_s": round(lap.sim_time_s, 1), "seed": seed,
             "patches": len(result.calibration.episodes), "accuracy": result.calibration.accuracy,
             "measurement_model": result.calibration.measurement}

@@ -108,7 +108,7 @@ def _one_lab(lab: int, with_report: bool = True) -> dict[str, Any]:
             frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=lab + LAP_SEED_OFFSET))
             result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": f"random lab {lab}",
                                                                  "seed": lab + LAP_SEED_OFFSET, "lighting": "random"},
-                              cal_file)
+                              cal_file, lap=lap)
             out["lap"] = {"ok": True, "lap_s": round(lap.sim_time_s, 1),
                           "labels_match_truth": result.calibration.accuracy.get("labels_match_truth")}
         except CalibrationError as e:

@@ -53,10 +53,12 @@ class Odometry(Strict):
     stain between offices is not counted. Off (colours alone) if the section is unset.
     """
 
-    spacing_m: list[Annotated[float, Field(gt=0.0)]] | Literal["world"] = Field(
+    spacing_m: list[Annotated[float, Field(gt=0.0)]] | Literal["world", "calibration"] = Field(
         description="Along-loop distance from each office's patch to the next one's, metres, in map order "
         "(the last to the first closes the loop), as measured on the floor; or 'world': the simulated "
-        "world's own patch positions (`sim.world`; for simulator runs)."
+        "world's own patch positions (`sim.world`; for simulator runs); or 'calibration': the distances "
+        "the wheels drove between patches on the calibration lap (`colours.file`, from `mission calibrate` "
+        "on the robot or in the simulator)."
     )
     sigma_floor_m: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
         0.04, description="Odometry error that does not grow with distance (where on the patch the reading "

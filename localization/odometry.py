@@ -80,6 +80,23 @@ class DistanceStep:
     evidence: float = 0.0
 
 
+def spacing_from_lap(patch_starts_m: Sequence[float], n_offices: int, first_office: int) -> list[float] | None:
+    """The spacing map from a calibration lap: the odometer where each patch began, in the order met,
+    from ``first_office`` once round and onto it again (``n_offices + 1`` patches). Patch start to patch
+    start is what the runs measure too: a reading is taken a fixed way into its patch. None if the
+    lap met another number of patches, or the distances do not grow (the odometry was not running)."""
+    d = np.asarray(patch_starts_m, dtype=float)
+    if len(d) != n_offices + 1 or not np.all(np.isfinite(d)):
+        return None
+    gaps = np.diff(d)
+    if not np.all(gaps > 0):
+        return None
+    spacing = [0.0] * n_offices
+    for i, gap in enumerate(gaps):
+        spacing[(first_office + i) % n_offices] = round(float(gap), 4)
+    return spacing
+
+
 class SpacingModel:
     """The spacing map and the odometry error model of :func:`distance_step`."""
 

@@ -78,6 +78,10 @@ class CalibrationFile(Strict):
     accuracy: dict[str, Any] = Field(description="Accuracy summary on the lap.")
     lap: dict[str, Any] = Field(description="The patches met: office, colour, time.")
     notes: list[str] = Field([], description="Anything unusual about the lap.")
+    spacing_m: list[Positive] | None = Field(
+        None, description="Distance the wheels drove from each office's patch to the next one's on the lap, "
+        "metres, in map order (`localization.odometry.spacing_m: calibration`); absent when the lap had no "
+        "odometry (a recording).")
 
     def to_model(self) -> ColourModel:
         classes = {name: ClassModel(np.array(c.mean, dtype=np.float64), _symmetric(c.cov),
@@ -159,11 +163,17 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
     """
     colours = spec.colours
     wants_table = spec.localization.measurement_model == "calibration"
+    odometry = spec.localization.odometry
+    wants_spacing = odometry is not None and odometry.spacing_m == "calibration"
+    spacing_field = ("localization", "odometry", "spacing_m")
     if not isinstance(colours, CalibratedColours):
         if wants_table:
             raise MissionError("'calibration' needs colours.method: calibrated (the table comes from its file)",
                                where=positions.where(("localization", "measurement_model")),
                                field="localization.measurement_model")
+        if wants_spacing:
+            raise MissionError("'calibration' needs colours.method: calibrated (the distances come from its file)",
+                               where=positions.where(spacing_field), field="localization.odometry.spacing_m")
         return spec, colours
     path = mission_path.parent / colours.file
     where = positions.where(("colours", "file"))
@@ -193,7 +203,29 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
         table = {c: {z: 1.0 / (len(names) + 1) for z in [*names, NOTHING]} for c in names}
     if wants_table:
         spec = spec.model_copy(update={"localization": spec.localization.model_copy(update={"measurement_model": table})})
+    if wants_spacing and cal is not None:
+        spacing = _calibrated_spacing(cal, path, len(offices), positions.where(spacing_field))
+        localization = spec.localization
+        odometry = localization.odometry.model_copy(update={"spacing_m": spacing})  # type: ignore[union-attr]
+        spec = spec.model_copy(update={"localization": localization.model_copy(update={"odometry": odometry})})
+    elif wants_spacing and required:
+        raise MissionError(f"no calibration file {path} to take the patch spacing from", where=where,
+                           field="colours.file")
     return spec, loaded
+
+
+def _calibrated_spacing(cal: CalibrationFile, path: Path, n_offices: int, where: str) -> list[float]:
+    """``spacing_m: calibration``: the calibration lap's distances, one per office."""
+    if cal.spacing_m is None:
+        raise MissionError(f"the calibration {path} has no patch spacing (its lap had no odometry, as from a "
+                           "recording, or it predates spacing): run `mission calibrate` with the robot (or --sim) "
+                           "again, or give the measured distances", where=where,
+                           field="localization.odometry.spacing_m")
+    if len(cal.spacing_m) != n_offices:
+        raise MissionError(f"the calibration {path} has {len(cal.spacing_m)} patch distances, the map {n_offices} "
+                           "offices; re-run `mission calibrate` for this map", where=where,
+                           field="localization.odometry.spacing_m")
+    return list(cal.spacing_m)
 
 
 def _pending(offices: list[str]) -> ColourModel:
@@ -206,7 +238,8 @@ def _pending(offices: list[str]) -> ColourModel:
 # ----------------------------------------------------------------------- writing
 
 
-def calibration_data(cal: Calibration, *, created: str, source: dict[str, Any], offices: list[str]) -> dict[str, Any]:
+def calibration_data(cal: Calibration, *, created: str, source: dict[str, Any], offices: list[str],
+                     spacing_m: list[float] | None = None) -> dict[str, Any]:
     """The file's contents as plain data (validated by :class:`CalibrationFile`)."""
     m = cal.model
     data = {
@@ -233,6 +266,7 @@ def calibration_data(cal: Calibration, *, created: str, source: dict[str, Any], 
                              **({"true_office": e.true_office} if e.true_office is not None else {})}
                             for e in cal.episodes]},
         "notes": list(cal.notes),
+        **({"spacing_m": list(spacing_m)} if spacing_m is not None else {}),
     }
     CalibrationFile.model_validate(data)  # what we write, we can read
     return data

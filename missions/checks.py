@@ -227,6 +227,8 @@ def _check_odometry_spacing(spec: Mission, n_offices: int, fail: Any) -> None:
     if odometry is None:
         return
     field = ("localization", "odometry", "spacing_m")
+    if odometry.spacing_m == "calibration":
+        return  # the calibration file's distances, checked where it is read (missions/calibration_file.py)
     if odometry.spacing_m != "world":
         if len(odometry.spacing_m) != n_offices:
             raise fail(f"expected {n_offices} distances (one per office, from its patch to the next, the last back "

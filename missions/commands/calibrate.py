@@ -23,6 +23,7 @@ from behaviours.state import PatchTracker
 from hal.base import Backend
 from hal.image_limits import UNREADABLE, check_video, read_frame_file
 from hal.sim.config import Lighting
+from localization.odometry import spacing_from_lap
 from missions.calibration_file import calibration_data, write_calibration
 from missions.compiler import (
     CompiledMission,
@@ -175,11 +176,14 @@ def default_output(mission: LoadedMission) -> Path:
     return mission.base_dir / "calibration" / f"{mission.path.stem}.yaml"
 
 
-def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: Path | None = None) -> CalibrateResult:
-    """Write the calibration file (date, source, accuracy) where the mission can find it."""
+def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: Path | None = None, *,
+         lap: RunResult | None = None) -> CalibrateResult:
+    """Write the calibration file (date, source, accuracy) where the mission can find it; with the
+    driven ``lap``, also the distance the wheels drove from each patch to the next."""
     path = Path(out) if out is not None else default_output(mission)
     created = time.strftime("%Y-%m-%dT%H:%M:%S")
-    data = calibration_data(cal, created=created, source=source, offices=list(mission.colours))
+    data = calibration_data(cal, created=created, source=source, offices=list(mission.colours),
+                            spacing_m=lap_spacing(lap, cal.first_office, mission.n_offices) if lap else None)
     loaded = mission.colour_spec
     referenced = isinstance(loaded, LoadedCalibration) and Path(loaded.path).resolve() == path.resolve()
     try:
@@ -192,6 +196,13 @@ def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: 
     except OSError as exc:
         raise MissionError(f"cannot write the calibration file ({exc.strerror or exc})", where=str(path)) from None
     return CalibrateResult(cal, path, data, referenced, reference, replaced, tracked)
+
+
+def lap_spacing(lap: RunResult, first_office: int, n_offices: int) -> list[float] | None:
+    """The patch spacing the calibration lap drove (localization.odometry.spacing_m: calibration), from
+    the odometer where each patch began; None without odometry or with another number of patches."""
+    starts = [d["distance_m"] for _, kind, d in lap.state.events if kind == "patch_detected" and "distance_m" in d]
+    return spacing_from_lap(starts, n_offices, first_office)
 
 
 def git_tracked(path: Path) -> bool:

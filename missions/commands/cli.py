@@ -427,6 +427,7 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
     from missions.commands.calibrate import describe_lighting
 
     mission = load_mission(file, calibration_required=False)
+    lap = None  # the lap driven: its odometry gives the patch spacing (none from a recording)
     if recording is not None:
         frames = cal.read_recording(mission, Path(recording))
         source = {"kind": "recording", "mission": file, "path": recording}
@@ -434,7 +435,7 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
         backend = make_backend(mission, force_sim=sim, seed=seed, realtime=False)
         previous = signal.signal(signal.SIGTERM, _raise_interrupted)
         try:
-            frames, _ = cal.drive_lap(mission, backend)
+            frames, lap = cal.drive_lap(mission, backend)
         except (KeyboardInterrupt, Interrupted):
             print("mission: calibration interrupted (robot stopped); nothing written", file=sys.stderr)
             return 130
@@ -444,7 +445,7 @@ def _calibrate(file: str, sim: bool, seed: int, recording: str | None, out: str 
             source = {"kind": "sim", "mission": file, "seed": seed, "lighting": describe_lighting(mission.spec.sim.lighting)}
         else:
             source = {"kind": "robot", "mission": file, "backend": mission.spec.robot.backend}
-    result = cal.save(mission, cal.fit(mission, frames), source, Path(out) if out else None)
+    result = cal.save(mission, cal.fit(mission, frames), source, Path(out) if out else None, lap=lap)
     print("\n".join(cal.report(result)))
     if result.tracked:  # a shipped file changed: said where it is seen even with stdout elsewhere
         print(f"mission: warning: {result.path}: rewrote a file git tracks (`git checkout -- {result.path}` restores it)",
