@@ -49,6 +49,14 @@ DEPART = 0.08
 BAND_SHARE = 0.5
 #: Rate at which each strip's floor share is followed on plain floor frames.
 SHARE_RATE = 0.05
+#: On a patch, a strip is still on it only while it departs at least this share of the patch's own
+#: departure: the least of the band's (median) departures on the first LEVEL_FRAMES frames the whole view
+#: was on the patch (the least: a flickering light makes it alternate, 0.17 and 0.5 on a pale patch; the
+#: first: as the patch leaves the view the band's departure falls to the floor's). Bare floor with no
+#: tape in view departs a little from the floor followed before the patch (drift, texture, vignetting
+#: off the tape's line) and hides no tape, but departs far less than the patch did (0.2 after 1.5).
+END_SHARE = 0.25
+LEVEL_FRAMES = 4
 #: Grey weights (Rec. 601).
 LUMA = np.array([0.299, 0.587, 0.114])
 
@@ -148,6 +156,8 @@ class PatchDetector:
         self.band = band
         self.shares: np.ndarray | None = None  # (S, 3): each strip's floor / the band's floor
         self.active = False  # a patch was entered and the band is still on it
+        self.level: float | None = None  # on a patch: the band's departure on it (floor-tape contrast units)
+        self._levels: list[float] = []  # the band's departure on the first frames all on the patch
         self.last: PatchReading | None = None
 
     def band_strips(self, strips: int = STRIPS) -> np.ndarray:
@@ -163,14 +173,22 @@ class PatchDetector:
         floor = np.asarray(self.background.floor, dtype=np.float64)
         tape = np.asarray(self.background.line, dtype=np.float64)
         view = view_strips(image, floor, tape, self.shares)
-        like = view.patch_like
-        share = float(like[self.band_strips(len(like))].mean())
+        like = plain = view.patch_like
+        band = self.band_strips(len(like))
+        if self.active and self.level is not None:
+            like = like & (view.departure >= END_SHARE * self.level)  # far less than the patch: off it
+        share = float(like[band].mean())
         step = bool((view.departure >= DEPART).all() and view.tape.all())
         if share < BAND_SHARE:
             self.active = False
         elif not self.active and not like.all():
             self.active = True  # entered: part of the view is still not patch (a light step changes it all)
-        inside = np.flatnonzero(self.band_strips(len(like)))
+        if not self.active:
+            self._levels.clear()
+        elif plain.all() and len(self._levels) < LEVEL_FRAMES:  # the whole view on the patch
+            self._levels.append(float(np.median(view.departure[band])))
+        self.level = min(self._levels) if len(self._levels) == LEVEL_FRAMES else None
+        inside = np.flatnonzero(band)
         around = like[max(0, int(inside[0]) - 1):int(inside[-1]) + 2]
         self.last = PatchReading(self.active, share, bool(like.any()), step, view,
                                  covered=self.active and bool(around.all()))
