@@ -188,7 +188,7 @@ class BayesUpdate(MissionBehaviour):
             return None  # carried since the last reading: the distance says nothing about the loop
         extra = odometry.search_sigma_m if state.search_moved or state.searched else 0.0
         step = state.filter.predict_distance(u, driven - state.reading_distance, self.spacing, colour,
-                                             extra_sigma_m=extra,
+                                             extra_sigma_m=extra, fit_sigmas=odometry.contradiction_sigmas,
                                              allow_not_an_office=state.not_an_office < odometry.max_not_an_office)
         return step if step.informative else None
 

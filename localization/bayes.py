@@ -90,7 +90,8 @@ class LoopBayesFilter:
         return self.belief
 
     def predict_distance(self, u: int, distance: float, model: SpacingModel, reading: str, *,
-                         extra_sigma_m: float = 0.0, allow_not_an_office: bool = True) -> DistanceStep:
+                         extra_sigma_m: float = 0.0, allow_not_an_office: bool = True,
+                         fit_sigmas: float = 3.5) -> DistanceStep:
         """Predict with ``u`` and the distance driven since the last accepted reading
         (:func:`localization.odometry.distance_step`). If the verdict is "not an office" the caller
         should keep the belief it had: call :meth:`undo_predict`. If the distance fits nothing
@@ -99,7 +100,7 @@ class LoopBayesFilter:
         self._before_predict = self.belief.copy()
         predicted, verdict = distance_step(self.belief, self._transition[u], model, distance, likelihood,
                                            float(likelihood.mean()), extra_sigma_m=extra_sigma_m,
-                                           allow_not_an_office=allow_not_an_office)
+                                           allow_not_an_office=allow_not_an_office, fit_sigmas=fit_sigmas)
         if verdict.informative:  # else the belief is left as it was: predict with the controls alone
             self.belief = predicted
         return verdict

@@ -78,6 +78,12 @@ class Odometry(Strict):
         0.5, description="A reading whose posterior probability of not being an office is above this is not used: "
         "belief and distance stay as the last office left them."
     )
+    contradiction_sigmas: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
+        3.5, description="The distance driven fits an office when some offset of the state model lies within this "
+        "many standard deviations of it; it contradicts the belief (re-localize, as for a contradicting colour, with "
+        "`localization.mismatch`) when it fits less than `mismatch.min_evidence_ratio` of the belief. A patch entered "
+        "a little off (at an angle after a search: 2-3 sigmas) is not a contradiction; a robot carried elsewhere is."
+    )
     second_look_above: Annotated[float, Field(gt=0.0, lt=1.0)] = Field(
         0.05, description="A reading taken as an office whose probability of not being one is above this is "
         "looked at again with the next reading: if the two fit better with it as a stain (the belief and the "

@@ -70,10 +70,12 @@ class DistanceStep:
     informative: bool  # some hypothesis (an office offset, or not an office) fits it
     not_an_office: float  # posterior probability that the reading was not an office
     passed: dict[int, float]  # posterior p(k offices on since the last accepted reading | office)
-    #: How well the distance fits the belief: sum over offices of bel(x) max_k exp(-z_k(x)^2 / 2) (the
-    #: offsets k of the state model, a skip included): 1 when some offset fits exactly where the belief
-    #: is, near 0 when none does (the mismatch test's counterpart for the distance: a confident belief
-    #: that drove a gap it says is not there, as after a teleport).
+    #: How much of the belief the distance fits: the belief on offices from which some offset k of the
+    #: state model (a skip included) lies within ``fit_sigmas`` standard deviations of it. 1 when it fits
+    #: wherever the belief is, near 0 when it fits nowhere the belief is (the mismatch test's counterpart
+    #: for the distance: a confident belief that drove a gap it says is not there, as after a teleport).
+    #: A count, not a density: the few per cent the belief keeps everywhere (``uniform_mix``) stay a few
+    #: per cent, and a patch entered a little off (2-3 sigmas) still fits.
     agreement: float = 1.0
     #: p(distance, reading | belief), up to a constant: how well the belief explains this reading at this
     #: distance, office or stain (0 when nothing fits). Two beliefs' evidences for the same reading compare.
@@ -128,7 +130,7 @@ class SpacingModel:
 
 def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: SpacingModel, distance: float,
                   likelihood: np.ndarray, stain_likelihood: float, *, extra_sigma_m: float = 0.0,
-                  allow_not_an_office: bool = True) -> tuple[np.ndarray, DistanceStep]:
+                  allow_not_an_office: bool = True, fit_sigmas: float = 3.5) -> tuple[np.ndarray, DistanceStep]:
     """Predict with the state model's kernel and the distance driven; weigh "not an office".
 
     Returns the predicted belief over the office now read (assuming it is one; not yet
@@ -140,7 +142,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
         raise ValueError(f"the spacing map has {model.n} offices, the belief {n}")
     out = np.zeros(n)
     fit = 0.0  # how well the best hypothesis fits, exp(-z^2 / 2), anywhere the belief is not zero
-    best = np.zeros(n)  # per office, how well the best-fitting offset fits
+    nearest = np.full(n, np.inf)  # per office, |z| of the best-fitting offset
     per_k: dict[int, np.ndarray] = {}
     for k, p in kernel.items():
         if not p:
@@ -150,7 +152,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
         z = (distance - mean) / sigma
         shape = np.exp(-0.5 * z * z)
         fit = max(fit, float(np.max(shape * (belief > 0))))
-        best = np.maximum(best, shape)
+        nearest = np.minimum(nearest, np.abs(z))
         mass = p * belief * shape / (sigma * math.sqrt(2 * math.pi))
         per_k[int(k)] = mass
         out += np.roll(mass, int(k))
@@ -168,7 +170,7 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
     weights = {k: float(m.sum()) for k, m in per_k.items()}
     wsum = sum(weights.values())
     passed = {k: w / wsum for k, w in weights.items()} if wsum > 0 else {}
-    agreement = float(belief @ best)
+    agreement = float(belief @ (nearest <= fit_sigmas))
     verdict = DistanceStep(distance, True, p_stain, passed, agreement, total)
     if not out.sum() > 0:
         return belief, verdict

@@ -198,6 +198,24 @@ def test_a_missed_patch_is_predicted_by_the_distance_not_misread() -> None:
     assert with_distance.estimate().office == 4 and with_distance.estimate().probability > 0.9
 
 
+def test_a_patch_entered_a_little_off_agrees_with_the_belief_and_a_teleport_does_not() -> None:
+    """Random lab 9: the first patch was met just after a line search, so the next reading came 0.656 m on
+    where the map says 0.767 m (2.2 sigmas). That is the odometry being off, not the robot being elsewhere,
+    but the belief-weighted density (0.018) fell under the mismatch test's 0.15: the filter re-localized,
+    deliveries waited for 3 agreeing readings and office 4 was passed. Agreement counts the belief the
+    distance fits within 3.5 sigmas; a robot carried to another gap fits where the belief is not."""
+    f = lab_filter()
+    read(f, "green", None)  # one reading: green offices 0, 2, 5 (and 1 or 4 misread) share the belief
+    near = f.predict_distance(1, 0.656, spacing_model(), "orange")
+    assert near.agreement > 0.5
+    f = lab_filter()
+    for colour, d in [("green", None), ("orange", SHORT), ("green", SHORT), ("yellow", SHORT)]:
+        read(f, colour, d)
+    assert f.estimate().office == 3 and f.estimate().probability > 0.9
+    carried = f.predict_distance(1, 0.73, spacing_model(), "yellow")  # put down before office 11: 2.2 m expected
+    assert carried.agreement < 0.15
+
+
 def test_a_stain_between_offices_is_not_counted_as_an_office() -> None:
     f = lab_filter()
     for office, d in [(0, None), (1, SHORT), (2, SHORT), (3, SHORT)]:
