@@ -7,7 +7,8 @@ floor and tape colours followed at the time. The steps, all pure:
 2. patch episodes are the runs of frames far from floor and tape (light-independent);
 3. labels come from the map: the patches of a lap come in map order, so the cyclic shift of
    the map that best groups similar patches labels them all; a lap whose patches do not
-   group by the map's colours is reported, patch by patch, as not matching the map;
+   group by the map's colours is reported, patch by patch, as not matching the map (a patch
+   reading between two colours' patches is the map's colour: drift, within the lap's spread);
 4. per-colour Gaussians from the middle of each patch; a reject gate from their spread;
 5. the classifier replayed on the lap gives the measurement model p(z | x): the smoothed
    confusion matrix of the runner's double-checked reading (never a zero entry), and the
@@ -54,8 +55,22 @@ MAX_GAP_FRAMES = 2
 #: Laplace pseudo-count of the confusion matrix: no reading is ever impossible.
 ALPHA = 1.0
 #: A patch is labelled consistently when it is this much nearer its own colour's other
-#: patches than any other colour's.
+#: patches than any other colour's ...
 CLEAR_RATIO = 0.6
+#: ... or, when it reads between its own colour's patches and another's (pale orange and yellow
+#: drift over a lap, with exposure, light changes, vignetting and tilt, by about as much as they
+#: differ), when it is at most this many of the lap's spreads (:func:`lap_spread`) nearer the
+#: other colour's patches than its own's: the map says which colour it is ...
+BETWEEN_SPREADS = 1.5
+#: ... and at most this many spreads from its own colour's other patches (else it reads unlike
+#: them, wherever the other colours are).
+OUTLIER_SPREADS = 6.0
+#: The spread is at least this (grouping units, about 0.5% of a reading): a lap without drift.
+MIN_SPREAD = 0.005
+#: Only a lap whose structure fits the map decisively has a spread beyond MIN_SPREAD: every
+#: shift of the map that groups its patches another way scatters them this many times more
+#: (the random labs' laps: 7 to 200 times).
+DECISIVE_RATIO = 3.0
 
 
 @dataclass(frozen=True)
@@ -161,6 +176,11 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
     a patch's overall brightness (flicker beating with the frame rate, exposure): patches are
     compared by :func:`grouping_features`.
 
+    A patch fits its colour when it is clearly nearer that colour's other patches than any
+    other colour's, or, reading between two colours (pale colours drift over a lap by about as
+    much as they differ), when it is at most BETWEEN_SPREADS of the lap's spread
+    (:func:`lap_spread`) nearer the other's: then the map's order says which colour it is.
+
     Raises :class:`LapMismatch` naming the patches that do not fit: one that looks unlike the
     other patches given its colour; when only names could choose the shift, one whose hue is
     plainly another of the map's colours; or a tie the names cannot break and start_before
@@ -174,8 +194,9 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
     colours = seen if tape_ratio is None else grouping_features(seen, tape_ratio)
     names = list(dict.fromkeys(offices))
     fits = structure_fits(colours, offices)
-    # a shift fits when every patch is nearer its own colour's other patches than any other colour's
-    misfits = [len(_misfits(colours, _labels(offices, o, m), names)) for o in range(n)]
+    spread = lap_spread(colours, offices, fits)
+    # a shift fits when no patch reads like another colour's patches rather than its own's
+    misfits = [len(_misfits(colours, _labels(offices, o, m), names, spread)) for o in range(n)]
     fewest = min(misfits)
     if fewest == 0:
         best = min(fits[o] for o in range(n) if misfits[o] == 0)
@@ -216,7 +237,7 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
             problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) looks {contradiction}, but the map has {labels[j]} "
                             f"at office {ep.office}")
             continue
-        nearest = _misfit(colours, labels, j, names)
+        nearest = _misfit(colours, labels, j, names, spread)
         if nearest is not None:
             problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the map "
                             f"has {labels[j]} at office {ep.office}")
@@ -267,20 +288,53 @@ def grouping_features(y: np.ndarray, tape_ratio: np.ndarray) -> np.ndarray:
     return (z - grey) + BRIGHTNESS_WEIGHT * grey
 
 
-def _misfit(colours: np.ndarray, labels: Sequence[str], j: int, names: Sequence[str]) -> str | None:
-    """The colour patch j reads like if it is not clearly nearer its own colour's other patches, else None."""
+def _misfit(colours: np.ndarray, labels: Sequence[str], j: int, names: Sequence[str],
+            spread: float = MIN_SPREAD) -> str | None:
+    """The colour patch j reads like if its own colour (``labels[j]``) does not fit it, else None.
+
+    It fits when it is clearly nearer its own colour's other patches than any other colour's
+    (CLEAR_RATIO); or, reading between two colours, when it is no more than BETWEEN_SPREADS
+    ``spread`` nearer the other colour's patches and no more than OUTLIER_SPREADS from its own's.
+    """
     own = _loo_distance(colours, labels, j, labels[j])
     if own is None:
         return None
     nearest = min((c for c in names if c != labels[j]), key=lambda c: _centroid_distance(colours, labels, j, c),
                   default=None)
-    if nearest is None or own < CLEAR_RATIO * _centroid_distance(colours, labels, j, nearest):
+    if nearest is None:
+        return None
+    other = _centroid_distance(colours, labels, j, nearest)
+    if own < CLEAR_RATIO * other:
+        return None
+    if own - other <= BETWEEN_SPREADS * spread and own <= OUTLIER_SPREADS * spread:
         return None
     return nearest
 
 
-def _misfits(colours: np.ndarray, labels: Sequence[str], names: Sequence[str]) -> list[int]:
-    return [j for j in range(len(colours)) if _misfit(colours, labels, j, names) is not None]
+def _misfits(colours: np.ndarray, labels: Sequence[str], names: Sequence[str],
+             spread: float = MIN_SPREAD) -> list[int]:
+    return [j for j in range(len(colours)) if _misfit(colours, labels, j, names, spread) is not None]
+
+
+def lap_spread(colours: np.ndarray, offices: Sequence[str], fits: Sequence[float] | None = None) -> float:
+    """How far apart one colour's patches read on this lap: the median distance from a patch to
+    the nearest other patch of its colour, grouped by the map's tightest shift (at least MIN_SPREAD).
+
+    Measured once for the lap, not per shift: a shift that mixes the colours must not widen its
+    own tolerance. The median, and the nearest patch rather than the colour's mean, so that a
+    patch the map gives the wrong colour does not widen it either. MIN_SPREAD unless the
+    tightest shift is decisive (DECISIVE_RATIO): else its grouping is no measure of drift.
+    """
+    m = len(colours)
+    fits = structure_fits(colours, offices) if fits is None else fits
+    best = min(fits)
+    others = [f for f in fits if f > best * (1.0 + TIE_RATIO) + TIE_SCATTER]  # shifts that group otherwise
+    if not others or min(others) < DECISIVE_RATIO * best:
+        return MIN_SPREAD
+    labels = _labels(offices, int(np.argmin(fits)), m)
+    nearest = [min(float(np.linalg.norm(colours[j] - colours[k])) for k in range(m) if k != j and labels[k] == labels[j])
+               for j in range(m) if labels.count(labels[j]) > 1]
+    return max(MIN_SPREAD, float(np.median(nearest))) if nearest else MIN_SPREAD
 
 
 def _labels(offices: Sequence[str], offset: int, m: int) -> list[str]:
