@@ -23,12 +23,6 @@ from perception.patches import PatchDetector, PatchReading
 FROZEN_REPEATS = 2
 #: Floor and tape tracking rate of the patch detector's own tracker (classifiers without one).
 OWN_TRACKING_RATE = 0.05
-#: The patch tracker's label for a patch the detector sees (the tape hidden) but no colour names.
-UNNAMED = "patch"
-#: A patch the detector has seen for this many frames in a row, with the tape hidden, is a patch even if
-#: no colour reading names it: the tracker enters it (the crossing drives over it; the double check reads
-#: what colour it can, 'nothing' being no update), where the line follower would take it for a lost line.
-UNNAMED_ENTER_FRAMES = 4
 
 
 class Perceive(MissionBehaviour):
@@ -49,7 +43,6 @@ class Perceive(MissionBehaviour):
         self._signature: np.ndarray | None = None  # of the last frame that differed from its predecessor
         self._repeats = 0  # frames in a row identical to it
         self._rejecting: str | None = None
-        self._patch_frames = 0  # frames in a row the detector has said 'patch'
 
     def initialise(self) -> None:
         pass
@@ -65,7 +58,6 @@ class Perceive(MissionBehaviour):
         self._signature = None
         self._repeats = 0
         self._rejecting = None
-        self._patch_frames = 0
 
     def update(self) -> py_trees.common.Status:
         state = self.state
@@ -95,7 +87,6 @@ class Perceive(MissionBehaviour):
         rgb = read_colour(image, self.colour_cfg)
         held = state.pending is not None and self.patches.active
         self.patch = seen = self.patches.observe(image)  # patch or not: the colour-agnostic detector
-        self._patch_frames = self._patch_frames + 1 if seen.patch else 0
         if held:  # a delivery turn swings the camera off the patch and back: the patch was not left, so
             self.patches.active = True  # back on it is still on it (not a new entry, which needs floor in view)
         if isinstance(self.classifier, CalibratedClassifier):
@@ -120,25 +111,13 @@ class Perceive(MissionBehaviour):
         if state.colour_fit is not None:
             state.colour_fit.observe(detail, frame.stamp, patch=seen.patch)  # do readings still fit the calibration?
         was_on = state.tracker.on_patch
-        tracked = self._tracked(colour, seen, state.line.found, was_on)
-        state.tracker.observe(tracked)
+        state.tracker.observe(colour)
         if state.tracker.on_patch and not was_on:
-            state.event(now, "patch_detected", colour=tracked, episode=state.tracker.episode)
+            state.event(now, "patch_detected", colour=colour, episode=state.tracker.episode)
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
         self.feedback_message = f"line={state.line.position_px} colour={colour}"
         return py_trees.common.Status.SUCCESS
-
-    def _tracked(self, colour: str, seen: PatchReading, line_found: bool, on_patch: bool) -> str:
-        """What the patch tracker is told: the colour read, or UNNAMED where the detector sees a patch
-        hiding the tape that no colour names (so the tracker enters it after UNNAMED_ENTER_FRAMES, and a
-        'nothing' read on it does not end the episode while the tape is hidden and the patch covers the band
-        and a strip beyond it either side)."""
-        if not seen.patch or line_found:
-            return colour
-        if on_patch:  # held only while the patch covers the band and beyond: not at its edges
-            return colour if colour != NOTHING or not seen.covered else UNNAMED
-        return UNNAMED if self._patch_frames >= UNNAMED_ENTER_FRAMES else colour
 
     def _patch_detector(self) -> tuple[PatchDetector, Background | None]:
         """The detector over the calibrated classifier's floor and tape, else over its own tracker."""

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 import py_trees
 
 from behaviours.conditions import OnPatch
@@ -51,35 +50,13 @@ def test_a_crossing_follows_the_tape_seen_before_the_patch_not_the_heading_at_en
     assert abs(pose.theta) < math.radians(3.0)
 
 
-def test_a_patch_no_colour_names_is_still_crossed(sim_rig) -> None:
-    """Random labs 60, 69 and 76: under the early light the calibrated colours named some patches 'nothing'
-    (or 'nothing' every other frame), though the patch detector saw them hide the tape. The tracker never
-    entered them (two equal colours in a row), so the line follower took the hidden tape for a lost line:
-    lab 60 backed up and searched at office 0 for 72 s, and a 'nothing' on a patch after a delivery ended
-    the episode there and read the same office twice. Now a patch the detector has seen for
-    UNNAMED_ENTER_FRAMES frames with the tape hidden is entered unnamed and crossed. Here: a purple office
-    no colour of lab.yaml names."""
-    rig = sim_rig(LAB, seed=1, overrides={"map": {"offices": ["blue", "orange"]}, "targets": [1],
-                                          "sim": {"palette": {"blue": [150, 118, 172]}}})
-    spec = rig.mission.spec
-    tree = py_trees.composites.Selector("Drive", memory=False, children=[
-        py_trees.composites.Sequence("Cross", memory=True, children=[OnPatch("On patch?"),
-                                                                       CrossPatch("Cross", spec.crossing)]),
-        build("FollowLine", "Follow line", rig.context),
-    ])
-    patch = rig.world.patches[0]
-    rig.run(tree, seconds=6.0, stop_on_completion=False)
-    assert rig.state.failure is None
-    assert rig.state.tracker.episode == 1 and not rig.state.tracker.on_patch
-    assert [data["colour"] for _, kind, data in rig.state.events if kind == "patch_detected"] == ["patch"]
-    assert rig.hal.true_pose.x > patch.centre_xy[0] + 0.5  # across it, following the tape again
-
-
 def test_bare_floor_without_the_tape_after_a_patch_ends_it() -> None:
-    """Random labs 11 and 24 (and the hold on a patch no colour names): past a patch a camera off the tape
-    sees bare floor departing a little from the floor followed before the patch (light drift while on it:
-    0.15-0.3 floor-tape contrasts with a faint tape) and no tape, which the detector took for more patch; the
-    patch never ended. On a patch, a strip now has to depart at least END_SHARE of what the patch did."""
+    """Random labs 11 and 24: past a patch the camera, off the tape, saw bare floor departing a little from
+    the floor followed before the patch (light drift while on it: 0.15-0.3 floor-tape contrasts with a
+    faint tape) and no tape, which the detector took for more patch (lab 11: 0.2 after a patch at 1.5), so
+    the patch never ended. The crossing now stays on the tape (the test above); as a second line, on a
+    patch a strip now has to depart at least END_SHARE of what the patch did, so the patch ends there and
+    the crossing's hand-over to the line search (beyond_patch_m) can act."""
     from test_patches import FLOOR, frame, primed_detector
 
     detector = primed_detector()
