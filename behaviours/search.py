@@ -56,16 +56,25 @@ RESUME_WITHIN_S = 10.0
 
 class LineLost(Condition):
     """Holds when no frame has shown the line for ``after_s`` (and the robot is not on a patch),
-    or at once when a patch crossing has come off the patch without the line."""
+    or at once when a patch crossing has come off the patch without the line.
+
+    The time on a patch does not count: the tape is hidden under it, so after a patch episode the
+    clock starts when the patch is left, not at the last sighting before it. The colour band, higher
+    in the image, leaves the patch before the line band does; a flap of the patch tracker there
+    (clear, enter, clear) used to end the crossing with the line band still on the patch and the
+    line "lost" for the whole crossing and delivery, and the search backed the camera onto the
+    patch, out of sight of the tape 5 cm ahead (random lab 43)."""
 
     def __init__(self, name: str, after_s: float) -> None:
         super().__init__(name)
         self.after_s = after_s
         self._start = 0.0
+        self._episode = 0
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
         self._start = self.hal.now()  # a line never seen counts as lost since the run began
+        self._episode = self.state.tracker.episode
 
     def check(self) -> bool:
         state = self.state
@@ -73,8 +82,12 @@ class LineLost(Condition):
             return False  # the tape is hidden under a patch; the delivery turn looks away on purpose
         if state.line_lost_crossing:
             return True  # the crossing came off the patch beside the tape: no point driving on
+        now = self.hal.now()
+        if state.tracker.episode != self._episode:  # a patch since the last look: count from now
+            self._episode = state.tracker.episode
+            self._start = now
         seen = state.line_seen.time if state.line_seen is not None else self._start
-        return self.hal.now() - seen >= self.after_s
+        return now - max(seen, self._start) >= self.after_s
 
 
 class SearchLine(MissionBehaviour):

@@ -170,3 +170,31 @@ def test_the_drive_on_past_the_place_goes_along_the_line_not_where_the_sweep_lef
     assert tick(robot, search, 20.0, state=state) == Status.FAILURE  # no tape in this stand-in: 0.5 m on, then stop
     assert abs(robot.theta) < 0.03, f"drove on at {robot.theta:.2f} rad, the line runs at 0"
     assert robot.y - y0 > 0.5 * crooked / 2  # drifted less than half as far as holding the crooked heading
+
+
+def test_the_time_on_a_patch_does_not_count_as_the_line_lost() -> None:
+    """Random lab 43 (course-sim at 64 degrees, a 0.5 m patch): after the delivery at office 6 the crossing
+    was cut short where the colour band had left the patch but the line band, lower in the image, was still
+    on it (the tracker cleared, entered, cleared). The line had last shown before the patch, 8 s earlier, so
+    the line counted as lost at once; the search backed the camera onto the patch, swept there and failed,
+    with the tape 5 cm ahead. The clock now starts when the patch is left: line following drives on, slowly."""
+    from behaviours.search import LineLost
+
+    robot = Robot()
+    state = MissionState(filter=None, targets=(4, 6, 8), n_offices=12)  # type: ignore[arg-type]
+    lost = LineLost("Line lost?", 4.0)  # lab_calibrated.yaml's lost_line.timeout_s
+    lost.setup(hal=robot, state=state)
+    robot.t = 52.0
+    see(state, robot, 320.0)  # the last frame showing the tape, at the patch's edge
+    assert not lost.check()
+    state.tracker.on_patch, state.tracker.episode = True, state.tracker.episode + 1  # read, delivered, crossed
+    robot.t = 59.7
+    assert not lost.check()
+    state.tracker.on_patch = False  # off the patch (as the colour band sees it)
+    see(state, robot, None)
+    robot.t = 60.0
+    assert not lost.check(), "the 8 s on the patch counted as the line lost"
+    robot.t = 63.9
+    assert not lost.check()
+    robot.t = 64.05
+    assert lost.check()  # 4 s off the patch without the tape: lost
