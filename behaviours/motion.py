@@ -34,6 +34,8 @@ TRAIL_FIT_M = 0.2
 #: ... from at least this many sightings spanning at least this much tape (else: the heading at entry).
 TRAIL_MIN_POINTS = 5
 TRAIL_MIN_SPAN_M = 0.1
+#: The two halves of the trail must run within this of each other (degrees), else the tape bends there.
+TRAIL_MAX_BEND_DEG = 3.0
 #: The newest sighting must be this recent when the crossing starts (s), else the trail is stale.
 TRAIL_MAX_AGE_S = 2.0
 #: The crossing steers for the point this far ahead on the tape's fitted line (pure pursuit).
@@ -75,6 +77,11 @@ class TapeTrail:
             last = (x, y)
         pts = np.array(recent)
         if len(pts) < TRAIL_MIN_POINTS or float(np.linalg.norm(pts[0] - pts[-1])) < TRAIL_MIN_SPAN_M:
+            return None
+        half = len(pts) // 2
+        newer, older = pts[0] - pts[half], pts[half] - pts[-1]  # the tape bends (a curve): no straight to follow
+        bend = abs(wrap_angle(math.atan2(newer[1], newer[0]) - math.atan2(older[1], older[0])))
+        if bend > math.radians(TRAIL_MAX_BEND_DEG):
             return None
         centre = pts.mean(axis=0)
         _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
