@@ -249,6 +249,7 @@ class CalibratedClassifier:
         self.last: CalibratedClassification | None = None
         self._unadapted = False  # classified since the last adapt() without adapting
         self._rgb: np.ndarray | None = None  # the last reading classified
+        self._covered = False  # the last frame classified was deep on a patch (covered)
 
     def classify_detail(self, rgb: np.ndarray, *, on_patch: bool | None = None,
                         covered: bool = False) -> CalibratedClassification:
@@ -257,11 +258,24 @@ class CalibratedClassifier:
         if self._unadapted:
             self.background.interrupt()  # the previous frame was not background
             self.flicker.interrupt()
-        self._unadapted = True
-        self._rgb = np.asarray(rgb, dtype=np.float64)
-        self.last = self.decider.decide(self.background.normalise(rgb), on_patch=on_patch,
-                                        flicker=self.flicker.flicker, covered=covered, plain=self.flicker.plain)
+        rgb = np.asarray(rgb, dtype=np.float64)
+        pair = covered and self._unadapted and self._covered and self._rgb is not None
+        self._unadapted, self._covered = True, covered
+        previous, self._rgb = self._rgb, rgb
+        self.last = self._decide(rgb, on_patch, covered)
+        if pair and self.last.colour == NOTHING:
+            # Deep on a patch, a frame that names nothing is read again as its mean with the last one:
+            # mains flicker beating with the frame rate makes consecutive frames alternate in brightness,
+            # and a pale patch normalised against the floor swings by ~3x that, every other frame
+            # between two colours (random labs 6, 60, 80); the pair's mean does not swing.
+            both = self._decide((rgb + previous) / 2.0, on_patch, covered)  # type: ignore[operator]
+            if both.colour != NOTHING:
+                self.last = both
         return self.last
+
+    def _decide(self, rgb: np.ndarray, on_patch: bool | None, covered: bool) -> CalibratedClassification:
+        return self.decider.decide(self.background.normalise(rgb), on_patch=on_patch, flicker=self.flicker.flicker,
+                                   covered=covered, plain=self.flicker.plain)
 
     def classify(self, rgb: np.ndarray, *, on_patch: bool | None = None, covered: bool = False) -> str:
         return self.classify_detail(rgb, on_patch=on_patch, covered=covered).colour

@@ -158,3 +158,25 @@ def test_under_flicker_a_reading_between_two_colours_is_nothing_not_the_wrong_on
     y = normalise(raw["yellow"] * 0.93, floor, tape)
     assert decider.decide(y, on_patch=True, covered=True, flicker=meter.flicker).colour == "nothing"
     assert decider.decide(y, on_patch=True, covered=True, flicker=0.0).colour == "orange"
+
+
+def test_a_patch_under_flicker_beating_with_the_frame_rate_is_read_on_every_frame() -> None:
+    """Random labs 6, 20, 60, 80: fluorescent tubes beating with the frame rate make consecutive frames
+    alternate in brightness; normalised against the floor a pale patch swings ~3x that, and every other
+    frame fell between two colours and read nothing. The patch tracker needs two colour frames in a row,
+    so office 1 was never entered, the hidden tape counted as a lost line and the searches began. Deep on
+    a patch (covered), a frame that names nothing is read again as its mean with the frame before."""
+    from perception.calibrated import CalibratedClassifier
+    from perception.calibration import calibrate_lap
+
+    frames, offices, raw, floor, tape = _flicker_lap(flicker_patches=0)  # calibrated under a steady light
+    classifier = CalibratedClassifier(calibrate_lap(frames, offices, 0).model, track=False)
+    single = CalibratedClassifier(calibrate_lap(frames, offices, 0).model, track=False)
+    read, alone = [], []
+    for k in range(20):
+        rgb = raw["orange"] * (1.0 + (0.05 if k % 2 else -0.05))  # the tubes' beat, +-5% frame to frame
+        read.append(classifier.classify(rgb, on_patch=True, covered=True))
+        alone.append(single.classify(rgb, on_patch=True, covered=False))  # at the patch's edge: frames alone
+    assert alone.count("nothing") >= 8  # the case: every other frame, read alone, names nothing ...
+    assert read[1:] == ["orange"] * 19  # ... and the pair names the patch
+    assert "yellow" not in read + alone
