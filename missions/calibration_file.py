@@ -203,7 +203,8 @@ def attach_calibration(spec: Mission, positions: PositionIndex, mission_path: Pa
         table = {c: {z: 1.0 / (len(names) + 1) for z in [*names, NOTHING]} for c in names}
     if wants_table:
         spec = spec.model_copy(update={"localization": spec.localization.model_copy(update={"measurement_model": table})})
-    if wants_spacing and cal is not None:
+    if wants_spacing and cal is not None and (required or cal.spacing_m is not None):
+        # (without `required`: `mission calibrate`, about to write the distances, reads an older file)
         spacing = _calibrated_spacing(cal, path, len(offices), positions.where(spacing_field))
         localization = spec.localization
         odometry = localization.odometry.model_copy(update={"spacing_m": spacing})  # type: ignore[union-attr]

@@ -54,6 +54,8 @@ localization:
   mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
     min_evidence_ratio: 0.15
     relocalize_mix: 0.5
+  odometry:               # the distance driven between patches in the filter: a missed patch is predicted, a stain
+    spacing_m: calibration  # not counted; the patch spacing is what the wheels drove on the calibration lap
 
 line_following:
   error: m                # the line's sideways offset on the floor through robot.camera: these gains hold for any

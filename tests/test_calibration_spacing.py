@@ -68,3 +68,15 @@ def test_spacing_from_a_lap_starts_at_the_lap_s_first_office() -> None:
     assert spacing_from_lap([1.0, 2.0, 4.5, 5.0, 6.25], 4, first_office=2) == [0.5, 1.25, 1.0, 2.5]
     assert spacing_from_lap([1.0, 2.0, 3.0], 4, first_office=0) is None  # a patch too few
     assert spacing_from_lap([1.0, 1.0, 2.0, 3.0, 4.0], 4, first_office=0) is None  # the odometry stood still
+
+
+def test_calibrate_replaces_a_calibration_that_has_no_spacing_yet(calibrated: Path) -> None:
+    """`mission calibrate` on a mission asking for the lap's spacing reads its older file (made before
+    spacing, or from a recording) without refusing it: the lap it is about to drive writes the distances."""
+    file = calibrated.parent / "calibration" / "small.yaml"
+    cal = yaml.safe_load(file.read_text())
+    del cal["spacing_m"]
+    file.write_text(yaml.safe_dump(cal, sort_keys=False))
+    code, _, err = calibrate_cli(str(calibrated), "--sim", "--seed", "3")
+    assert code == 0, err
+    assert len(yaml.safe_load(file.read_text())["spacing_m"]) == 4

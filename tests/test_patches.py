@@ -198,9 +198,9 @@ def calibrate_and_run(folder: Path, name: str, sim: dict, seed: int = 1) -> dict
     def backend(m, s):
         return SimBackend(build_world(list(m.colours), m.start_before, m.spec.sim, m.base_dir), m.spec.sim, seed=s)
 
-    frames, _ = cal.drive_lap(mission, backend(mission, 3))
+    frames, lap = cal.drive_lap(mission, backend(mission, 3))
     calibration = cal.fit(mission, frames)
-    cal.save(mission, calibration, {"kind": "sim", "mission": str(path), "seed": 3, "lighting": "x"})
+    cal.save(mission, calibration, {"kind": "sim", "mission": str(path), "seed": 3, "lighting": "x"}, lap=lap)
     assert calibration.accuracy["labels_match_truth"] == "13/13"
     mission = load_mission(path)
     return run_mission(compile_mission(mission), backend(mission, seed)).summary()
