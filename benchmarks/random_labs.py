@@ -66,6 +66,7 @@ def mission_text(lab: int, colours: str, calibration: Path | None) -> str:
         seed = yaml.safe_load((ROOT / "missions/seed.yaml").read_text())
         data["colours"] = seed["colours"]
         data["localization"]["measurement_model"] = seed["localization"]["measurement_model"]
+        data["localization"].pop("odometry", None)  # the report's filter had colours alone (and no lap to measure)
     return yaml.safe_dump(data, sort_keys=False)
 
 
