@@ -158,10 +158,9 @@ class BayesUpdate(MissionBehaviour):
         doubt, state.doubt = state.doubt, None
         if doubt is None or odometry is None or self.spacing is None or driven is None or doubt.origin is None:
             return
-        if state.reading_distance is None or (state.updates_at_lift is not None
-                                              and state.updates_at_lift >= len(state.updates)):
+        if state.reading_distance is None or self._carried():
             return  # carried since: the distance says nothing
-        extra = odometry.search_sigma_m if state.search_moved or state.searched else 0.0
+        extra = self._search_sigma()
         filt = state.filter
         as_office = filt.distance_evidence(filt.belief, u, driven - state.reading_distance, self.spacing, colour,
                                            extra_sigma_m=extra)
@@ -184,13 +183,22 @@ class BayesUpdate(MissionBehaviour):
         state, odometry = self.state, self.cfg.odometry
         if self.spacing is None or odometry is None or driven is None or state.reading_distance is None:
             return None
-        if state.updates_at_lift is not None and state.updates_at_lift >= len(state.updates):
+        if self._carried():
             return None  # carried since the last reading: the distance says nothing about the loop
-        extra = odometry.search_sigma_m if state.search_moved or state.searched else 0.0
         step = state.filter.predict_distance(u, driven - state.reading_distance, self.spacing, colour,
-                                             extra_sigma_m=extra, fit_sigmas=odometry.contradiction_sigmas,
+                                             extra_sigma_m=self._search_sigma(), fit_sigmas=odometry.contradiction_sigmas,
                                              allow_not_an_office=state.not_an_office < odometry.max_not_an_office)
         return step if step.informative else None
+
+    def _carried(self) -> bool:
+        """Lifted since the last reading: the distance driven says nothing about the loop."""
+        lifted_at = self.state.updates_at_lift
+        return lifted_at is not None and lifted_at >= len(self.state.updates)
+
+    def _search_sigma(self) -> float:
+        """The distance's further error when a line search ran since the last reading."""
+        state, odometry = self.state, self.cfg.odometry
+        return odometry.search_sigma_m if state.search_moved or state.searched else 0.0  # type: ignore[union-attr]
 
     def _agreeing_readings(self) -> int:
         """Readings the delivery guard counts: all of them, or those since the last mismatch,

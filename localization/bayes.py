@@ -96,11 +96,9 @@ class LoopBayesFilter:
         (:func:`localization.odometry.distance_step`). If the verdict is "not an office" the caller
         should keep the belief it had: call :meth:`undo_predict`. If the distance fits nothing
         (``informative`` False) the belief is unchanged: predict with :meth:`predict` instead."""
-        likelihood = self._likelihood[reading]
         self._before_predict = self.belief.copy()
-        predicted, verdict = distance_step(self.belief, self._transition[u], model, distance, likelihood,
-                                           float(likelihood.mean()), extra_sigma_m=extra_sigma_m,
-                                           allow_not_an_office=allow_not_an_office, fit_sigmas=fit_sigmas)
+        predicted, verdict = self._distance_step(self.belief, u, distance, model, reading, extra_sigma_m=extra_sigma_m,
+                                                 allow_not_an_office=allow_not_an_office, fit_sigmas=fit_sigmas)
         if verdict.informative:  # else the belief is left as it was: predict with the controls alone
             self.belief = predicted
         return verdict
@@ -109,9 +107,14 @@ class LoopBayesFilter:
                           extra_sigma_m: float = 0.0, allow_not_an_office: bool = True) -> DistanceStep:
         """:meth:`predict_distance`'s verdict for ``belief`` instead of the filter's own, changing nothing:
         what a reading at ``distance`` would say had the belief been ``belief``."""
+        return self._distance_step(belief, u, distance, model, reading, extra_sigma_m=extra_sigma_m,
+                                   allow_not_an_office=allow_not_an_office)[1]
+
+    def _distance_step(self, belief: np.ndarray, u: int, distance: float, model: SpacingModel, reading: str,
+                       **options: float | bool) -> tuple[np.ndarray, DistanceStep]:
         likelihood = self._likelihood[reading]
         return distance_step(belief, self._transition[u], model, distance, likelihood, float(likelihood.mean()),
-                             extra_sigma_m=extra_sigma_m, allow_not_an_office=allow_not_an_office)[1]
+                             **options)  # type: ignore[arg-type]
 
     def before_predict(self) -> np.ndarray:
         """The belief before the last :meth:`predict_distance`."""
