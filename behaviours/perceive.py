@@ -23,6 +23,11 @@ from perception.patches import PatchDetector, PatchReading
 FROZEN_REPEATS = 2
 #: Floor and tape tracking rate of the patch detector's own tracker (classifiers without one).
 OWN_TRACKING_RATE = 0.05
+#: A "nothing" on a patch the detector still sees covering the band does not leave it while the reading
+#: stays within this share of the patch-to-floor distance of what the episode read as its colour: the
+#: same patch, read just off its model (a pale patch seen again after a delivery turn, exposure drift).
+#: A light step moves the reading by far more (x0.57: half the patch's whole brightness) and is left.
+SAME_PATCH_SHARE = 0.5
 
 
 class Perceive(MissionBehaviour):
@@ -43,6 +48,8 @@ class Perceive(MissionBehaviour):
         self._signature: np.ndarray | None = None  # of the last frame that differed from its predecessor
         self._repeats = 0  # frames in a row identical to it
         self._rejecting: str | None = None
+        self._episode_rgb = EpisodeColour()
+        self._delivered_on = -1  # the tracker episode a delivery turn last swung the camera off and back on
 
     def initialise(self) -> None:
         pass
@@ -58,6 +65,8 @@ class Perceive(MissionBehaviour):
         self._signature = None
         self._repeats = 0
         self._rejecting = None
+        self._episode_rgb = EpisodeColour()
+        self._delivered_on = -1
 
     def update(self) -> py_trees.common.Status:
         state = self.state
@@ -86,6 +95,8 @@ class Perceive(MissionBehaviour):
             state.line_lost_crossing = False
         rgb = read_colour(image, self.colour_cfg)
         held = state.pending is not None and self.patches.active
+        if held:
+            self._delivered_on = state.tracker.episode
         self.patch = seen = self.patches.observe(image)  # patch or not: the colour-agnostic detector
         if held:  # a delivery turn swings the camera off the patch and back: the patch was not left, so
             self.patches.active = True  # back on it is still on it (not a new entry, which needs floor in view)
@@ -111,11 +122,16 @@ class Perceive(MissionBehaviour):
         if state.colour_fit is not None:
             state.colour_fit.observe(detail, frame.stamp, patch=seen.patch)  # do readings still fit the calibration?
         was_on = state.tracker.on_patch
-        state.tracker.observe(colour)
+        if not (colour == NOTHING and was_on and seen.covered and state.tracker.episode == self._delivered_on
+                and self._episode_rgb.same_patch(rgb, self.patches.background.floor)):
+            state.tracker.observe(colour)
         if state.tracker.on_patch and not was_on:
+            self._episode_rgb = EpisodeColour()
             state.event(now, "patch_detected", colour=colour, episode=state.tracker.episode)
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
+        if state.tracker.on_patch and colour != NOTHING:
+            self._episode_rgb.add(rgb)
         self.feedback_message = f"line={state.line.position_px} colour={colour}"
         return py_trees.common.Status.SUCCESS
 
@@ -149,3 +165,23 @@ class Perceive(MissionBehaviour):
                 self.state.event(now, "frames_rejected", reason=reason)
             self._rejecting = reason
         return reason is None
+
+
+class EpisodeColour:
+    """The mean camera reading of one patch episode's colour frames: what "this patch" looks like now."""
+
+    def __init__(self) -> None:
+        self._sum = np.zeros(3)
+        self._n = 0
+
+    def add(self, rgb: np.ndarray) -> None:
+        self._sum += rgb
+        self._n += 1
+
+    def same_patch(self, rgb: np.ndarray, floor: np.ndarray) -> bool:
+        """Does ``rgb`` read as this episode's patch did, well apart from the floor?"""
+        floor = np.asarray(floor, dtype=np.float64)
+        if self._n == 0 or not np.all(np.isfinite(floor)):
+            return False
+        mean = self._sum / self._n
+        return bool(np.linalg.norm(rgb - mean) < SAME_PATCH_SHARE * np.linalg.norm(mean - floor))

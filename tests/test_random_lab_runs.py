@@ -74,3 +74,62 @@ def test_bare_floor_without_the_tape_after_a_patch_ends_it() -> None:
         seen.append(detector.observe(image).patch)
     assert not any(seen[-6:])  # the band on bare floor: off the patch
     assert seen[0]  # (the band still on the patch while the floor comes in at the top)
+
+
+def _on_covering_patch(sim_rig):
+    """lab.yaml's long straight, followed until the patch detector sees the patch over the band."""
+    rig = sim_rig(LAB, seed=1, overrides=LONG_STRAIGHT)
+    follow = build("FollowLine", "Follow line", rig.context)
+    covered = lambda r: r.perceive.patch is not None and r.perceive.patch.covered and r.state.tracker.on_patch  # noqa: E731
+    rig.run(follow, seconds=20.0, until=covered, stop_on_completion=False)
+    assert covered(rig)
+    rig.hal.stop()
+    return rig
+
+
+def _read_off_the_model(rig, frames: int) -> None:
+    """``frames`` frames on the spot whose colour the classifier does not name (the reading is unchanged)."""
+    import dataclasses
+
+    from perception.colour import NOTHING
+
+    classifier = rig.perceive.classifier
+    real = classifier.classify_detail
+    classifier.classify_detail = lambda *a, **k: dataclasses.replace(real(*a, **k), colour=NOTHING)
+    try:
+        for _ in range(frames):
+            rig.tick(py_trees.behaviours.Success("Wait"))
+    finally:
+        classifier.classify_detail = real
+
+
+def test_after_a_delivery_turn_a_patch_read_just_off_its_model_is_not_left(sim_rig) -> None:
+    """Random lab 42: after the delivery turn at office 6 (an orange 11.8 RGB units from the floor) the
+    reading sat just off the colour model, 'nothing' on most frames, while the patch detector still saw
+    the patch over the whole band. Three 'nothing's ended the episode; the robot, on the patch with the
+    tape hidden, took the line for lost and the search failed. After a delivery on it, a patch that still
+    covers the band and reads as it did (here: the very same reading) is not left; bare floor still ends it."""
+    from behaviours.state import DeliveryRecord
+
+    rig = _on_covering_patch(sim_rig)
+    episode = rig.state.tracker.episode
+    rig.state.pending = DeliveryRecord(office=1, confidence=1.0, time=rig.hal.now(), true_office=1)
+    for _ in range(4):  # the delivery holds the patch (the turn itself is not needed here)
+        rig.tick(py_trees.behaviours.Success("Deliver"))
+    rig.state.pending = None
+    _read_off_the_model(rig, 10)
+    assert rig.state.tracker.on_patch and rig.state.tracker.episode == episode
+    for _ in range(160):  # drive on along the tape (0.8 m): off the patch past its end
+        rig.hal.command(0.1, 0.0)
+        rig.tick(py_trees.behaviours.Success("Drive"))
+        if not rig.state.tracker.on_patch:
+            break
+    assert not rig.state.tracker.on_patch and rig.state.tracker.episode == episode
+
+
+def test_without_a_delivery_a_patch_read_as_no_colour_is_left(sim_rig) -> None:
+    """The hold above is for the patch a delivery turned on: elsewhere 'nothing' ends the episode as before
+    (a dimmed patch read as no colour is driven off like floor: test_faults' dim step)."""
+    rig = _on_covering_patch(sim_rig)
+    _read_off_the_model(rig, 10)
+    assert not rig.state.tracker.on_patch
