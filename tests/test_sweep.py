@@ -205,3 +205,37 @@ def test_ray_missing_says_which_extra(monkeypatch: pytest.MonkeyPatch, capsys: p
     monkeypatch.setattr(builtins, "__import__", no_ray)
     code, _, err = _sweep(capsys, "--max-time", "1", "--quiet", "--ray", "local")
     assert code == 1 and "pip install 'mission-runner[cluster]'" in err
+
+
+# ------------------------------------------------------------------ tasks with their own runner
+
+
+def probe(mission, seed, *, world=None, max_time_s=None) -> dict:
+    """A runner of the kind the benchmark suite gives its tasks: a measurement of its own on the same run."""
+    row = sw.run_one(mission, seed, world=world, max_time_s=max_time_s)
+    return {"seed": seed, "sim_time_s": row["sim_time_s"], "world_id": id(world), "faults": mission.spec.sim.faults
+            is not None and bool(mission.spec.sim.faults.camera_dropouts)}
+
+
+def test_a_task_names_its_own_runner_and_runs_that_share_a_world_share_it() -> None:
+    """Task.runner (benchmarks/run.py's laps, lap ratio and fault runs): run instead of run_one, with
+    its arguments; tasks that differ only in sim.faults get the same world; a bad runner is that
+    task's error row, as any exception in a run."""
+    import yaml
+
+    data = yaml.safe_load(Path(LAB).read_text())
+    plain = yaml.safe_dump(data, sort_keys=False)
+    data["sim"]["faults"] = {"camera_dropouts": [{"at_s": 0.5, "duration_s": 0.5}]}
+    faulty = yaml.safe_dump(data, sort_keys=False)
+    assert sw.world_text(faulty) == sw.world_text(plain) == plain
+    runner = f"{__name__}:probe"
+    tasks = [sw.Task(0, plain, LAB, 1, 1.0, runner), sw.Task(1, faulty, LAB, 2, 1.0, runner),
+             sw.Task(2, plain, LAB, 1, 1.0), sw.Task(3, plain, LAB, 1, 1.0, f"{__name__}:no_such_runner")]
+    seen = []
+    results = sw.execute(tasks, workers=1, on_result=seen.append)
+    assert [r["index"] for r in results] == [0, 1, 2, 3] and len(seen) == 4
+    a, b, c, bad = (r["row"] for r in results)
+    assert (a["seed"], a["faults"], b["seed"], b["faults"]) == (1, False, 2, True)
+    assert a["world_id"] == b["world_id"]  # one world for both
+    assert c["outcome"] == "failed" and c["sim_time_s"] == a["sim_time_s"]  # run_one's own row, the same run
+    assert bad["outcome"] == "error" and "no_such_runner" in bad["reason"]

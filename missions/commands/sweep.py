@@ -7,7 +7,9 @@ cluster (``--ray ADDRESS``, the optional extra ``cluster``). Each run gives one 
 values and the run summary's fields (what ``run-mission --json`` prints). A run in a sweep is the
 same run as ``run-mission MISSION --sim --seed N --no-log`` with the same settings.
 
-:func:`run_one` is the run itself; the benchmark suite's mission section runs on it too.
+:func:`run_one` is the run itself. The benchmark suite (benchmarks/run.py) runs on the same
+machinery: its runs are :class:`Task` lists (a task may name its own ``runner``, a measurement
+on the same run) given to :func:`execute`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import contextlib
 import copy
 import csv
 import functools
+import importlib
 import itertools
 import json
 import math
@@ -77,6 +80,10 @@ class Task:
     file: str  # the mission file (relative paths in it resolve from here)
     seed: int
     max_time_s: float | None
+    #: ``"module:function"`` run instead of :func:`run_one`, with its arguments (``mission, seed, *,
+    #: world, max_time_s``) and returning the row: a measurement of its own on the same run (the
+    #: benchmark suite's laps and fault runs). Named, not passed, so a worker or a Ray node imports it.
+    runner: str | None = None
 
 
 def _threads_to_one() -> None:
@@ -96,11 +103,28 @@ def _mission(text: str, file: str) -> LoadedMission:
     return load_mission_text(text, f"{_GENERATED_PREFIX} {file}", base_path=Path(file))
 
 
+def world_text(text: str) -> str:
+    """The mission without ``sim.faults``: what its world is built from (injected faults repaint a
+    copy of the world in the backend), so runs that differ only in their faults share one world."""
+    data = yaml.safe_load(text)
+    sim = data.get("sim") if isinstance(data, dict) else None
+    if not isinstance(sim, dict) or "faults" not in sim:
+        return text
+    sim.pop("faults")
+    return yaml.safe_dump(data, sort_keys=False)
+
+
 @functools.lru_cache(maxsize=4)
 def _world(text: str, file: str) -> Any:
     from missions.backends import sim_world
 
     return sim_world(_mission(text, file))
+
+
+@functools.lru_cache(maxsize=16)
+def _runner(name: str) -> Callable[..., dict[str, Any]]:
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -111,8 +135,9 @@ def run_task(task: Task) -> dict[str, Any]:
     """
     _threads_to_one()
     try:
-        world = _world(task.text, task.file)
-        row = run_one(_mission(task.text, task.file), task.seed, world=world, max_time_s=task.max_time_s)
+        world = _world(world_text(task.text), task.file)
+        run = run_one if task.runner is None else _runner(task.runner)
+        row = run(_mission(task.text, task.file), task.seed, world=world, max_time_s=task.max_time_s)
     except HANDLED as exc:
         return {"index": task.index, "mission_error": _detail(exc), "exit_code": getattr(exc, "exit_code", 2)}
     except Exception as exc:  # noqa: BLE001 - one broken run must not lose the others
