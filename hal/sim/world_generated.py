@@ -63,6 +63,45 @@ class RoundedLoop:
         return np.abs(outside + np.minimum(np.maximum(qx, qy), 0.0) - self.r)
 
 
+#: Side of the square blocks in which the floor is searched for tape.
+BLOCK_PX = 64
+
+
+def _runs(active: np.ndarray) -> list[tuple[int, int, int]]:
+    """(block row, first block, end block) of each run of active blocks along the block rows."""
+    runs = []
+    for i, row in enumerate(active):
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], row.astype(np.int8), [0]])))
+        runs.extend((i, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2]))
+    return runs
+
+
+def tape_mask(loop: RoundedLoop, px: np.ndarray, py: np.ndarray, half_width: float) -> np.ndarray:
+    """(len(py), len(px)) bool: the floor pixels (centres ``px`` across, ``py`` down) within ``half_width`` of the loop.
+
+    ``loop.distance(x, y) <= half_width`` over the whole grid, evaluated only in the blocks of
+    BLOCK_PX pixels that can hold tape: the distance is 1-Lipschitz, so a block whose centre is
+    farther than ``half_width`` plus its half-diagonal (and two pixels) holds none. The same
+    elementwise arithmetic per pixel as over the whole grid, at a fraction of the cost.
+    """
+    h, w = len(py), len(px)
+    mask = np.zeros((h, w), bool)
+    b = BLOCK_PX
+    res = max(float(np.max(np.abs(np.diff(px)))) if w > 1 else 0.0, float(np.max(np.abs(np.diff(py)))) if h > 1 else 0.0)
+    rows = [(r, min(r + b, h)) for r in range(0, h, b)]
+    cols = [(c, min(c + b, w)) for c in range(0, w, b)]
+    cy = np.array([(py[r0] + py[r1 - 1]) / 2.0 for r0, r1 in rows])
+    cx = np.array([(px[c0] + px[c1 - 1]) / 2.0 for c0, c1 in cols])
+    reach = half_width + (math.sqrt(2.0) * b / 2.0 + 2.0) * res
+    near = loop.distance(*np.meshgrid(cx, cy)) <= reach
+    for i, j0, j1 in _runs(near):
+        r0, r1 = rows[i]
+        c0, c1 = cols[j0][0], cols[j1 - 1][1]
+        gx, gy = np.meshgrid(px[c0:c1], py[r0:r1])
+        mask[r0:r1, c0:c1] = loop.distance(gx, gy) <= half_width
+    return mask
+
+
 def place_on_straights(loop: RoundedLoop, count: int, length: float) -> np.ndarray:
     """Patch-centre arc lengths spread evenly over the straights' usable parts."""
     keep = length / 2 + CURVE_CLEARANCE_M
@@ -150,12 +189,11 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
     h_px = int(math.ceil((g.height_m + 2 * g.margin_m) / res))
     px = (np.arange(w_px) - (w_px - 1) / 2.0) * res
     py = ((h_px - 1) / 2.0 - np.arange(h_px)) * res
-    gx, gy = np.meshgrid(px, py)
 
     palette = {k: np.array(v, dtype=np.float32) for k, v in sim.palette.items()}
     floor = np.empty((h_px, w_px, 3), np.float32)
     floor[:] = palette["floor"]
-    floor[loop.distance(gx, gy) <= g.line_width_m / 2] = palette["line"]
+    floor[tape_mask(loop, px, py, g.line_width_m / 2)] = palette["line"]
     label = np.full((h_px, w_px), -1, np.int16)
     # Each patch is tested only over the pixels of its bounding square (plus 2 pixels): the same
     # arithmetic per pixel as over the whole grid, at ~1/100 of the cost (0.5 s per world before).
@@ -165,8 +203,8 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
         c0, c1 = np.searchsorted(px, [cx_ - reach, cx_ + reach])
         r0, r1 = np.searchsorted(-py, [-(cy_ + reach), -(cy_ - reach)])
         win = (slice(r0, r1), slice(c0, c1))
-        mask = patch_rect_mask(gx[win], gy[win], centre_xy[i], float(centre_heading[i]),
-                               g.patch_length_m, g.patch_width_m)
+        gx, gy = np.meshgrid(px[win[1]], py[win[0]])
+        mask = patch_rect_mask(gx, gy, centre_xy[i], float(centre_heading[i]), g.patch_length_m, g.patch_width_m)
         floor[win][mask] = palette[colour]
         label[win][mask] = i
 
