@@ -92,10 +92,41 @@ class PatchReading:
 
 
 def strip_profiles(image: np.ndarray, strips: int = STRIPS, step: int = STEP) -> np.ndarray:
-    """(S, W', 3) mean colour of each strip's columns, on the image subsampled by ``step``."""
-    small = image[::step, ::step].astype(np.float32)
-    rows = small.shape[0] - small.shape[0] % strips
-    return small[:rows].reshape(strips, rows // strips, small.shape[1], 3).mean(axis=1)
+    """(S, W', 3) mean colour of each strip's columns, on the image subsampled by ``step``.
+
+    The float32 mean over a strip's ``k`` rows of uint8 values depends only on their integer sum
+    (every partial sum is an integer below 2**24, so exact in float32): the sums are taken in
+    integers and looked up in :func:`_strip_means`, a table of what ``mean(axis=1)`` of the float32
+    subsample returns for each sum, bit for bit, at a fraction of the cost.
+    """
+    if image.dtype != np.uint8:
+        small = image[::step, ::step].astype(np.float32)
+        rows = small.shape[0] - small.shape[0] % strips
+        return small[:rows].reshape(strips, rows // strips, small.shape[1], 3).mean(axis=1)
+    h, w = image.shape[:2]
+    rows = -(-h // step)
+    rows -= rows % strips
+    k = rows // strips
+    # whole rows summed (contiguous, fast), then every step-th column: the subsample's sums
+    lines = image[:rows * step:step].reshape(strips, k, w * 3)
+    sums = lines.sum(axis=1, dtype=np.uint16 if 255 * k < 1 << 16 else np.uint32).reshape(strips, w, 3)[:, ::step]
+    return np.take(_strip_means(k), sums)
+
+
+_MEAN_TABLES: dict[int, np.ndarray] = {}
+
+
+def _strip_means(k: int) -> np.ndarray:
+    """(255 k + 1,) float32: numpy's float32 mean of ``k`` uint8 values, by their sum."""
+    table = _MEAN_TABLES.get(k)
+    if table is None:
+        total = np.arange(255 * k + 1)
+        values = np.empty((k, total.size), np.float32)  # k values per column that add up to its sum
+        base, extra = np.divmod(total, k)
+        for j in range(k):
+            values[j] = base + (j < extra)
+        table = _MEAN_TABLES[k] = values[None, :, :, None].mean(axis=1)[0, :, 0]
+    return table
 
 
 def tape_dips(grey: np.ndarray, max_width: int) -> np.ndarray:
@@ -106,6 +137,18 @@ def tape_dips(grey: np.ndarray, max_width: int) -> np.ndarray:
     right = cv2.dilate(grey, np.ones((1, k + 1), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT,
                        borderValue=-1.0)
     return np.minimum(left, right) - grey
+
+
+_RAMPS: dict[int, np.ndarray] = {}
+
+
+def _ramp(n: int) -> np.ndarray:
+    """``np.linspace(0, 1, n)[:, None]``, made once per length."""
+    t = _RAMPS.get(n)
+    if t is None:
+        t = _RAMPS[n] = np.linspace(0.0, 1.0, n)[:, None]
+        t.flags.writeable = False
+    return t
 
 
 def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: np.ndarray | None) -> StripView:
@@ -127,20 +170,20 @@ def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: 
     depth = dips[np.arange(s), peak]
     level = grey[np.arange(s), peak] + depth
     seen = depth >= TAPE_SHARE * contrast * np.maximum(level, 1.0)
-    means = np.empty((s, 3))
-    for i in range(s):
-        p = prof[i]
-        if seen[i]:
-            inside = np.flatnonzero(dips[i] >= 0.25 * depth[i])
-            a, b = max(0, int(inside.min()) - 1), min(w - 1, int(inside.max()) + 1)
-            cols = np.r_[0:a, b + 1:w]
-            if cols.size:
-                bridged = p.copy()
-                lo, hi = p[a], p[b]
-                t = np.linspace(0.0, 1.0, b - a + 1)[:, None]
-                bridged[a:b + 1] = (1 - t) * lo + t * hi
-                p = bridged
-        means[i] = p.mean(axis=0)
+    # the tape's columns in each strip that shows it, bridged by a straight line between its sides
+    inside = dips >= (0.25 * depth)[:, None]
+    first = np.argmax(inside, axis=1).tolist()
+    last = (w - 1 - np.argmax(inside[:, ::-1], axis=1)).tolist()
+    bridged = prof
+    for i in np.flatnonzero(seen).tolist():
+        a, b = max(0, first[i] - 1), min(w - 1, last[i] + 1)
+        if a > 0 or b < w - 1:  # some columns are left outside the tape
+            if bridged is prof:
+                bridged = prof.copy()
+            t = _ramp(b - a + 1)
+            bridged[i, a:b + 1] = (1 - t) * prof[i, a] + t * prof[i, b]
+    # each strip's mean over its columns, added column after column as prof[i].mean(axis=0) does
+    means = np.ascontiguousarray(bridged.transpose(1, 0, 2)).mean(axis=0).astype(np.float64)
     departure = np.full(s, np.nan)
     if known and shares is not None:
         span = max(float((floor - tape) @ LUMA), 8.0)
