@@ -10,6 +10,9 @@ Each run is the mission's own (its start, its targets, stop when all delivered).
 and the line kept by ground truth: on no tick outside a delivery was the line band's centre farther
 from the tape than the band's half width plus half the tape (as benchmarks/suite/runs.py's lap).
 Results are appended to benchmarks/results/lap_ratio.json under the label.
+
+:func:`measure` (one run) and :func:`summarize` (over runs) are what benchmarks/run.py's lap_ratio
+section runs, through `mission sweep`'s workers.
 """
 
 from __future__ import annotations
@@ -24,12 +27,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.suite.runs import line_watch  # noqa: E402
 from missions.backends import open_backend, sim_world  # noqa: E402
 from missions.compiler import compile_mission  # noqa: E402
 from missions.loader import load_mission_text  # noqa: E402
@@ -54,28 +57,26 @@ def set_path(data: dict, dotted: str, value: Any) -> None:
     data[keys[-1]] = value
 
 
-def run(mission_path: Path, overrides: dict, seed: int, world: Any = None) -> dict:
-    text = yaml.safe_dump(deep_merge(yaml.safe_load(mission_path.read_text()), overrides), sort_keys=False)
-    mission = load_mission_text(text, f"{mission_path} (with overrides)", base_path=mission_path)
+def measure(mission: Any, seed: int, *, world: Any = None, max_time_s: float | None = None) -> dict:
+    """One run of the loaded mission as it is: the lap ratio and whether the line was kept.
+
+    A `mission sweep` task runner (missions/commands/sweep.py ``Task.runner``): benchmarks/run.py's
+    lap_ratio section runs it in the sweep's workers; :func:`run` here, one run after another.
+    """
     world = world if world is not None else sim_world(mission)
     hal = open_backend(mission, name="sim", seed=seed, world=world)
-    cam = hal.camera
-    band_row = 0.9 * cam.height
-    edge = cam.image_to_floor(np.array([[0.0, band_row], [cam.width - 1.0, band_row]]), (0.0, 0.0, 0.0))
-    out_of_view = float(np.linalg.norm(edge[1] - edge[0])) / 2.0 + 0.025
+    out_of_view, distance = line_watch(hal, world)
     worst, lost_ticks = 0.0, 0
 
     def watch(state: Any, t: float) -> None:
         nonlocal worst, lost_ticks
         if state.pending is None:
-            p = hal.true_pose
-            x, y = cam.image_to_floor(np.array([cam.cx, band_row]), (p.x, p.y, p.theta))
-            d = world.distance_to_line(float(x), float(y))
+            d = distance()
             worst = max(worst, d)
             lost_ticks += d > out_of_view
 
-    t0 = time.monotonic()
-    result = run_mission(compile_mission(mission), hal, on_tick=watch)
+    t0, c0 = time.monotonic(), time.process_time()
+    result = run_mission(compile_mission(mission), hal, on_tick=watch, max_time_s=max_time_s)
     s = result.summary()
     events = [k for _, k, _ in result.state.events]
     log = hal.command_log
@@ -90,7 +91,34 @@ def run(mission_path: Path, overrides: dict, seed: int, world: Any = None) -> di
         "stopped_at_end": bool(log) and tuple(log[-1][1:]) == (0.0, 0.0),
         "within_limits": all(abs(a) <= hal.max_linear + 1e-12 and abs(b) <= hal.max_angular + 1e-12 for _, a, b in log),
         "offices_to_localize": s["offices_to_localize"], "wall_time_s": round(time.monotonic() - t0, 2),
-    }, world
+        "cpu_s": round(time.process_time() - c0, 3),
+    }
+
+
+def summarize(runs: list[dict]) -> dict:
+    """Over the runs: exact runs, false deliveries, runs with the line kept (and with line_lost
+    events), the lap ratio's median and maximum, the median mission time."""
+    ratios = [r["lap_ratio"] for r in runs if r.get("lap_ratio") is not None]
+    return {
+        "runs": len(runs), "exact": sum(bool(r.get("exact")) for r in runs),
+        "false_deliveries": sum(r.get("false_deliveries", 0) for r in runs),
+        "line_kept": sum(bool(r.get("line_kept")) for r in runs),
+        "runs_with_line_lost": sum(1 for r in runs if r.get("line_lost")),
+        "lap_ratio_median": round(statistics.median(ratios), 4) if ratios else None,
+        "lap_ratio_max": round(max(ratios), 4) if ratios else None,
+        "sim_time_s_median": statistics.median(r["sim_time_s"] for r in runs) if runs else None,
+    }
+
+
+def load(mission_path: Path, overrides: dict) -> Any:
+    text = yaml.safe_dump(deep_merge(yaml.safe_load(mission_path.read_text()), overrides), sort_keys=False)
+    return load_mission_text(text, f"{mission_path} (with overrides)", base_path=mission_path)
+
+
+def run(mission_path: Path, overrides: dict, seed: int, world: Any = None) -> tuple[dict, Any]:
+    mission = load(mission_path, overrides)
+    world = world if world is not None else sim_world(mission)
+    return measure(mission, seed, world=world), world
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,14 +143,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['lap_ratio']:.3f}x  delivered {r['delivered']} false {r['false_deliveries']} line_lost "
               f"{r['line_lost']} searches {r['searches']} lost_ticks {r['lost_ticks']} worst {r['worst_line_distance_m']:.3f} m"
               f"  ({r['wall_time_s']:.1f} s wall)", flush=True)
-    ratios = [r["lap_ratio"] for r in runs]
     summary = {
         "label": args.label, "mission": args.mission, "overrides": overrides, "seeds": args.seeds,
-        "runs": len(runs), "exact": sum(r["exact"] for r in runs),
-        "false_deliveries": sum(r["false_deliveries"] for r in runs),
-        "line_kept": sum(r["line_kept"] for r in runs),
-        "lap_ratio_median": round(statistics.median(ratios), 4), "lap_ratio_max": round(max(ratios), 4),
-        "sim_time_s_median": statistics.median(r["sim_time_s"] for r in runs),
+        **summarize(runs),
         "date": datetime.date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, "
         f"Python {platform.python_version()}",
     }

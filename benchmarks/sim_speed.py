@@ -12,6 +12,7 @@ of REV (or on a folder holding another copy of the repository), so each figure a
 speed drifts. Results go to ``benchmarks/results/sim_speed.json``.
 
 Run from the repository root: ``python benchmarks/sim_speed.py [--runs 5] [--before REV]``.
+:func:`measure` is benchmarks/run.py's sim section (the working tree, a couple of runs).
 """
 
 from __future__ import annotations
@@ -56,6 +57,31 @@ def medians(runs: list[dict[str, float]]) -> dict[str, float]:
     return {k: round(statistics.median(r[k] for r in runs), 3) for k in keys}
 
 
+def measure_trees(trees: dict[str, Path], mission: str, seed: int, runs: int, log_dir: str,
+                  say=print) -> dict[str, list[dict[str, float]]]:
+    """``runs`` counted runs per tree, in turn (A B A B ...), after one uncounted round that warms
+    the file cache; ``say`` gets a line per counted run."""
+    out: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
+    for i in range(runs + 1):
+        for name, tree in trees.items():
+            r = one_run(tree, mission, seed, log_dir)
+            if i > 0:  # the first round warms the file cache
+                out[name].append(r)
+                say(f"{name:6s} run {i}: in process {r['in_process_x']:5.1f}x, whole process "
+                    f"{r['whole_process_x']:5.1f}x ({r['process_wall_s']:.2f} s wall, "
+                    f"{r['process_cpu_s']:.2f} s CPU)")
+    return out
+
+
+def measure(mission: str = "missions/lab.yaml", seed: int = 1, runs: int = 2, say=lambda line: None) -> dict:
+    """The working tree's figures (benchmarks/run.py's sim section): ``runs`` whole ``run-mission``
+    processes after one uncounted, their medians and each run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        got = measure_trees({"after": ROOT}, mission, seed, runs, f"{tmp}/logs", say)["after"]
+    return {"mission": mission, "seed": seed, "camera": "640x480", "run_log": True, "runs": runs,
+            "medians": medians(got), "runs_detail": got}
+
+
 def machine() -> str:
     model = platform.processor() or platform.machine()
     try:
@@ -88,15 +114,8 @@ def main() -> None:
         if args.before:
             trees = {"before": Path(tmp) / "before" if worktree else Path(args.before).resolve(), **trees}
         try:
-            runs: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
-            for i in range(args.runs + 1):
-                for name, tree in trees.items():
-                    r = one_run(tree, args.mission, args.seed, f"{tmp}/logs")
-                    if i > 0:  # the first round warms the file cache
-                        runs[name].append(r)
-                        print(f"{name:6s} run {i}: in process {r['in_process_x']:5.1f}x, whole process "
-                              f"{r['whole_process_x']:5.1f}x ({r['process_wall_s']:.2f} s wall, "
-                              f"{r['process_cpu_s']:.2f} s CPU)", flush=True)
+            runs = measure_trees(trees, args.mission, args.seed, args.runs, f"{tmp}/logs",
+                                 lambda line: print(line, flush=True))
         finally:
             if worktree:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", f"{tmp}/before"],

@@ -8,6 +8,7 @@
 Each sweep is the `mission sweep` command itself, in a fresh process, timed from outside; the
 rows of every sweep are checked to be the same runs (wall times aside). Results go to
 benchmarks/results/sweep_scaling.json, and one line to paste into README's benchmark section.
+:func:`measure` is benchmarks/run.py's scaling section.
 """
 
 from __future__ import annotations
@@ -57,6 +58,53 @@ def same_runs(a: Path, b: Path) -> bool:
     return strip(json.loads(a.read_text())) == strip(json.loads(b.read_text()))
 
 
+def measure(mission: str = "missions/lab.yaml", seeds: str = "1-8", workers: tuple[int, ...] = (1, 2),
+            ray: str | None = None, ray_workers: int | None = None, one_by_one_first: bool = False,
+            say=lambda line: None) -> dict:
+    """The same sweep with each worker count (and on Ray at ``ray``), each timed from outside: wall
+    and CPU seconds, the speed-up over the first (``speed_up``: its wall over this one's, a ratio),
+    cores used, and whether the rows are the same runs. benchmarks/run.py's scaling section."""
+    results = []
+    load = os.getloadavg()[0]
+    if one_by_one_first:
+        wall, cpu = one_by_one(mission, seeds)
+        results.append({"label": "run-mission one by one", "args": [], "wall_s": round(wall, 2),
+                        "cpu_s": round(cpu, 2), "same_runs_as_first_sweep": None})
+        say(f"run-mission one by one: {wall:.1f} s")
+    with tempfile.TemporaryDirectory() as tmp:
+        outs = []
+        configs = [(f"{n} worker{'s' * (n > 1)}", ["--workers", str(n)]) for n in workers]
+        if ray:
+            ray_extra = ["--ray", ray] + (["--workers", str(ray_workers)] if ray_workers else [])
+            configs.append((f"Ray {ray}" + (f", {ray_workers} CPUs" if ray_workers else ""), ray_extra))
+        for label, extra in configs:
+            out = Path(tmp) / f"{len(outs)}.json"
+            wall, cpu = sweep(mission, seeds, extra, out)
+            outs.append(out)
+            results.append({"label": label, "args": extra, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
+                            "same_runs_as_first_sweep": same_runs(outs[0], out)})
+            say(f"{label}: {wall:.1f} s wall, {cpu:.1f} s CPU")
+    base = results[0]["wall_s"]  # the first: one by one, or the first worker count
+    for r in results:
+        r["speed_up"] = round(base / r["wall_s"], 2)
+        r["cores_used"] = round(r["cpu_s"] / r["wall_s"], 2)  # below the workers: the machine was busy
+    return {
+        "date": time.strftime("%Y-%m-%d"), "mission": mission, "seeds": seeds,
+        "cores": os.cpu_count(), "load_average_at_start": load, "load_average_at_end": os.getloadavg()[0],
+        "python": platform.python_version(), "sweeps": results,
+        "same_runs": all(r["same_runs_as_first_sweep"] is not False for r in results),
+    }
+
+
+def line(report: dict) -> str:
+    """The one line for README's benchmark section."""
+    runs = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x, {r['cores_used']:.2f} cores used)"
+                     for r in report["sweeps"])
+    return (f"`mission sweep {report['mission']} --seeds {report['seeds']}` timed from outside: {runs}; "
+            f"same runs in every sweep: {report['same_runs']}; load average {report['load_average_at_start']:.1f} "
+            f"at the start, {report['load_average_at_end']:.1f} at the end")
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--mission", default="missions/lab.yaml")
@@ -67,42 +115,11 @@ def main() -> int:
     p.add_argument("--one-by-one", action="store_true",
                    help="first time the runs as one run-mission process each, one after another")
     args = p.parse_args()
-    results = []
-    load = os.getloadavg()[0]
-    if args.one_by_one:
-        wall, cpu = one_by_one(args.mission, args.seeds)
-        results.append({"label": "run-mission one by one", "args": [], "wall_s": round(wall, 2),
-                        "cpu_s": round(cpu, 2), "same_runs_as_first_sweep": None})
-        print(f"run-mission one by one: {wall:.1f} s", file=sys.stderr, flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        outs = []
-        configs = [(f"{n} worker{'s' * (n > 1)}", ["--workers", str(n)]) for n in map(int, args.workers.split(","))]
-        if args.ray:
-            ray_extra = ["--ray", args.ray] + (["--workers", str(args.ray_workers)] if args.ray_workers else [])
-            configs.append((f"Ray {args.ray}" + (f", {args.ray_workers} CPUs" if args.ray_workers else ""), ray_extra))
-        for label, extra in configs:
-            out = Path(tmp) / f"{len(outs)}.json"
-            wall, cpu = sweep(args.mission, args.seeds, extra, out)
-            outs.append(out)
-            results.append({"label": label, "args": extra, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
-                            "same_runs_as_first_sweep": same_runs(outs[0], out)})
-            print(f"{label}: {wall:.1f} s wall, {cpu:.1f} s CPU", file=sys.stderr, flush=True)
-    base = results[0]["wall_s"]  # the first: one by one, or the first worker count
-    for r in results:
-        r["speed_up"] = round(base / r["wall_s"], 2)
-        r["cores_used"] = round(r["cpu_s"] / r["wall_s"], 2)  # below the workers: the machine was busy
-    report = {
-        "date": time.strftime("%Y-%m-%d"), "mission": args.mission, "seeds": args.seeds,
-        "cores": os.cpu_count(), "load_average_at_start": load, "load_average_at_end": os.getloadavg()[0], "python": platform.python_version(),
-        "sweeps": results,
-    }
+    report = measure(args.mission, args.seeds, tuple(map(int, args.workers.split(","))), args.ray, args.ray_workers,
+                     args.one_by_one, lambda text: print(text, file=sys.stderr, flush=True))
     path = ROOT / "benchmarks" / "results" / "sweep_scaling.json"
     path.write_text(json.dumps(report, indent=1) + "\n")
-    line = ", ".join(f"{r['label']} {r['wall_s']:.1f} s ({r['speed_up']:.2f}x, {r['cores_used']:.2f} cores used)"
-                     for r in results)
-    print(f"`mission sweep {args.mission} --seeds {args.seeds}` timed from outside: {line}; "
-          f"same runs in every sweep: {all(r['same_runs_as_first_sweep'] is not False for r in results)}; "
-          f"load average {load:.1f} at the start, {report['load_average_at_end']:.1f} at the end")
+    print(line(report))
     print(f"wrote {path}", file=sys.stderr)
     return 0
 

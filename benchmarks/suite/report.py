@@ -71,9 +71,11 @@ def _ratio(a: Any, b: Any) -> Any:
 
 
 def laps(rows: list[dict], default_speeds: dict[str, float]) -> dict[str, Any]:
+    """The lap at each variant's shipped speed (``default_speeds`` by variant, or by method)."""
     out: dict[str, Any] = {}
     for name in ORDER:
-        rs = [r for r in rows if r["variant"] == name and math.isclose(r["cruise_speed"], default_speeds[name.split("/")[0]])]
+        shipped = default_speeds.get(name, default_speeds.get(name.split("/")[0]))
+        rs = [r for r in rows if r["variant"] == name and shipped is not None and math.isclose(r["cruise_speed"], shipped)]
         done = [r for r in rs if r["lap_time_s"] is not None]
         if not rs:
             continue
@@ -147,12 +149,65 @@ def cost_ratios(cost: dict[str, Any]) -> dict[str, Any]:
 # ------------------------------------------------------------------ Markdown
 
 
+def issue13(results: dict[str, Any]) -> list[str]:
+    """Issue 13's done-when figures, measured in this run: the lap ratio, the simulator, the fault
+    soak's count, the sweep's scaling (as ratios)."""
+    rows: list[tuple[str, str]] = []
+    lr = results.get("lap_ratio")
+    if lr:
+        n = lr["runs"]
+        rows.append((f"lap ratio: lab.yaml's own mission over {n} seeds, time / physical limit, median / max",
+                     f"{lr['lap_ratio_median']:.3f} / {lr['lap_ratio_max']:.3f}"))
+        kept = f"{lr['false_deliveries']}; {n - lr['line_kept']} of {n}; {lr['exact']} of {n}"
+        rows.append(("... false deliveries; runs that lost the line (line_lost, a search or off the tape); exact", kept))
+    sim = results.get("sim")
+    if sim:
+        md = sim["medians"]
+        title = (f"simulator, {sim['mission']} at 640x480 with the run log ({sim['runs']} run{'s' * (sim['runs'] != 1)}): "
+                 "in process / whole process, x real time")
+        figures = (f"{md['in_process_x']:.1f} / {md['whole_process_x']:.1f} "
+                   f"({md['cpu_per_wall']:.2f} CPU s per wall s)")
+        rows.append((title, figures))
+    lab = results.get("faults", {}).get("lab/generated", {})
+    if lab:
+        per = " / ".join(map(str, sorted({v["runs"] for v in lab.values()})))
+        total = sum(v["runs"] for v in lab.values())
+        unsafe = sum(v["unsafe"] for v in lab.values())
+        rows.append((f"fault soak, lab.yaml: runs per fault ({len(lab)} faults); unsafe runs",
+                     f"{per}; {unsafe} of {total}"))
+    sc = results.get("scaling")
+    if sc:
+        sweeps = sc["sweeps"]
+        labels = " / ".join(r["label"] for r in sweeps)
+        walls = " / ".join(f"{r['wall_s']:.1f}" for r in sweeps)
+        ratios = " / ".join(f"{r['speed_up']:.2f}x" for r in sweeps)
+        same = "" if sc.get("same_runs", True) else "; the rows differ between sweeps"
+        title = (f"`mission sweep {sc['mission']} --seeds {sc['seeds']}`, timed from outside, {labels}: "
+                 "wall s (speed-up over the first)")
+        rows.append((title, f"{walls} ({ratios}){same}"))
+    if not rows:
+        return []
+    return ["| issue 13, measured in this run | |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows), ""]
+
+
+def _missions_header(results: dict[str, Any], names: list[str]) -> str:
+    n = results.get("counts") or {}
+    if "seeds" not in n:
+        return "| | " + " | ".join(names) + " |"
+    why = (f"runs per world: ours {n['seeds']}, the report's method {n['report_seeds']}, seeds over the 12 start "
+           "offices in turn (the runs from one start office agree across seeds, except the report's on the image "
+           "world, and each of the report's is ~540 sim s)")
+    return f"| {why} | " + " | ".join(names) + " |"
+
+
 def markdown(results: dict[str, Any]) -> str:
     lines = [f"Measured {results['date']} on {results['machine']['summary']} with `{results['command']}` "
              f"({results['wall_min']:.0f} min wall).", ""]
+    lines += issue13(results)
     m = results.get("missions", {})
     if m:
-        lines += ["| | " + " | ".join(n for n in ORDER if n in m) + " |", "|---" * (1 + sum(n in m for n in ORDER)) + "|"]
+        lines += [_missions_header(results, [n for n in ORDER if n in m]),
+                  "|---" * (1 + sum(n in m for n in ORDER)) + "|"]
         rows = [
             ("runs (seeds; start offices)", lambda s: f"{s['runs']} ({len(s['seeds'])}; {len(s['start_offices'])})"),
             ("offices to localize, median / p90", lambda s: f"{s['localize_median']} / {s['localize_p90']}"),
@@ -203,7 +258,9 @@ def markdown(results: dict[str, Any]) -> str:
         faults_seen = sorted({k for v in f.values() for k in v})
         labels = sorted(f)
         lines += ["| fault: recovered / failed cleanly / unsafe | " + " | ".join(labels) + " |",
-                  "|---" * (1 + len(labels)) + "|"]
+                  "|---" * (1 + len(labels)) + "|",
+                  "| runs per fault | " + " | ".join(
+                      " / ".join(map(str, sorted({v["runs"] for v in f[lb].values()}))) for lb in labels) + " |"]
         for fault in faults_seen:
             lines.append(f"| {fault} | " + " | ".join(
                 f"{f[lb][fault]['recovered']} / {f[lb][fault]['failed_cleanly']} / {f[lb][fault]['unsafe']}"
