@@ -2,14 +2,16 @@
 side by side in one run, on the generated lab world and on the floor-image world, and issue 13's
 figures (the lap ratio, the simulator's speed, the fault soak, the sweep's scaling) in the same run.
 
-    python benchmarks/run.py              # the full suite: budget 15 min on 2 cores; it prints its estimate
+    python benchmarks/run.py              # the full suite (budget: 15 min on 2 cores); prints its estimate
     python benchmarks/run.py --quick      # every section with small counts (about 4 min on 2 idle cores)
-    python benchmarks/run.py --ablation-runs 5 --seed-soak 1   # also the soak with recoveries switched off
+    python benchmarks/run.py --ablation-runs 5 --seed-soak 1   # also recoveries switched off (~4 min more)
     python benchmarks/run.py --sections faults --soak 80       # just a longer soak
     python benchmarks/run.py --ray auto   # the scaling section also times the sweep on a Ray cluster
     python benchmarks/run.py --readme     # also put the tables into README.md
 
-Sections (all on by default) and what the default run counts, to stay within 15 minutes on 2 cores:
+Sections (all on by default) and what the default run counts, to stay within 15 minutes on 2 cores
+(what it costs is the simulator's speed: on 2026-12-15 a lab.yaml run was ~2.6 CPU s, one of the
+report's method ~20, and the fault soak's 450 runs were about two thirds of the whole):
 
 - missions: localization and deliveries from every start office (seed k starts before office
   (k - 1) mod 12; fewer than 12 seeds are spread over the start offices): ``--report-seeds`` (12)
@@ -29,8 +31,8 @@ Sections (all on by default) and what the default run counts, to stay within 15 
 - lap_ratio: lab.yaml's own mission (its start, its targets) over ``--lap-ratio-seeds`` (10):
   the summary's lap_ratio (median, max), false deliveries, line lost (benchmarks/lap_ratio.py).
 - faults: one random injected fault per run: ``--soak`` (50) runs per fault for lab.yaml (450
-  runs, two thirds of the run's CPU time); ``--ablation-runs`` of them again with a recovery
-  switched off and ``--seed-soak`` for the report's method (both 0 by default: 5 and 1 add ~3 min).
+  runs); ``--ablation-runs`` of them again with a recovery switched off and ``--seed-soak`` for the
+  report's method (both 0 by default: 5 and 1 add ~4 min).
 - cost: per-tick time, simulator speed, memory, scaling with offices and camera resolution
   (``--cost-seconds`` 20 simulated seconds each, each in a fresh process, one at a time).
 - sim: the simulator's speed for lab.yaml, in process and whole process (benchmarks/sim_speed.py).
@@ -130,7 +132,7 @@ def counts(args: argparse.Namespace) -> dict[str, Any]:
 
 def mission_seeds(count: int) -> list[int]:
     """Seeds 1..count; fewer than 12 are spread over the start offices (2: seeds 1 and 7, starts 0 and 6)."""
-    if count >= 12:
+    if count <= 0 or count >= 12:
         return list(range(1, count + 1))
     return sorted({1 + (i * 12) // count for i in range(count)})
 
