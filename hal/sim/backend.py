@@ -17,7 +17,7 @@ import numpy as np
 from hal.backends import BuildRequest
 from hal.base import Backend, Frame, GroundTruth, Imu, Odometry, Pose
 from hal.errors import BackendError
-from hal.sim.camera import PinholeCamera, PoseTuple
+from hal.sim.camera import PinholeCamera, PoseTuple, floor_px_to_world
 from hal.sim.config import SimSpec
 from hal.sim.faults import NO_FAULTS, CaptureFaults, FaultInjector
 from hal.sim.kinematics import DifferentialDrive
@@ -109,12 +109,14 @@ class FloorRenderer:
         self._lit_buffer = np.empty_like(self._buffer)
         self._vignettes: dict[tuple[int, int], np.ndarray] = {}
         self.optics = optics or Optics()
+        # floor-image pixels -> world metres: the floor never moves (camera.floor_image_homography's last factor)
+        self._floor_to_world = floor_px_to_world(world.metres_per_px, world.origin_px)
 
     def render(self, pose: PoseTuple, light: "Light | Multipliers", noise: NoiseBank | None, key: int) -> np.ndarray:
         """A new read-only RGB frame of the floor seen from ``pose`` (``key``: the frame number)."""
         light = Light.of(light)
         border = self.floor_rgb
-        to_image = self.camera.floor_image_homography(pose, self.world.metres_per_px, self.world.origin_px)
+        to_image = self.camera.world_homography(pose) @ self._floor_to_world  # = camera.floor_image_homography
         image_to_floor = np.linalg.inv(to_image)
         if self.scale == 1:
             cv2.warpPerspective(self.floor, image_to_floor, (self.camera.width, self.camera.height), dst=self._buffer,

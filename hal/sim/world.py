@@ -62,8 +62,10 @@ class World:
 
     def office_at(self, x: float, y: float) -> int | None:
         """The office whose patch covers the world point (x, y), or None."""
-        u, v = self.to_px(np.array([x, y]))
-        iu, iv = int(round(float(u))), int(round(float(v)))
+        # to_px's arithmetic on Python floats (the same IEEE operations, without building arrays)
+        cx, cy = self.origin_px
+        u, v = float(cx + float(x) / self.metres_per_px), float(cy - float(y) / self.metres_per_px)
+        iu, iv = int(round(u)), int(round(v))
         h, w = self.office_label.shape
         if 0 <= iv < h and 0 <= iu < w:
             label = int(self.office_label[iv, iu])

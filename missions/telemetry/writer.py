@@ -69,8 +69,9 @@ def _clean(value: Any) -> Any:
     return str(value)
 
 
-#: One encoder for every message: ``json.dumps`` with options builds a new one per call.
-_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+#: One encoder for every message: ``json.dumps`` with options builds a new one per call. Messages are
+#: trees of plain values (never circular), so the encoder does not keep a set of the containers it is in.
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False)
 
 
 def _dumps(obj: dict[str, Any]) -> bytes:
