@@ -34,6 +34,7 @@ from perception.line import (
     band_rows,
     chroma,
     grey_percentile,
+    mean_rgb,
     sampled_rows,
 )
 
@@ -82,7 +83,7 @@ def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45
         close = cv2.bitwise_and(mask, near)
         if cv2.countNonZero(close) >= MIN_FLOOR_FRACTION / 2 * grey.size:
             mask = close
-    return np.array(cv2.mean(band, mask)[:3], dtype=np.float64)
+    return mean_rgb(band, mask)  # cv2.mean(band, mask)[:3], bit for bit
 
 
 @dataclass(frozen=True)

@@ -155,11 +155,46 @@ def balance_on_floor(band: np.ndarray) -> np.ndarray | None:
     """
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     bright = (grey >= grey_percentile(grey, None, 50.0)).astype(np.uint8)
-    floor = np.array(cv2.mean(band, mask=bright)[:3])
+    floor = mean_rgb(band, bright)
     if floor.min() <= 0.0 or floor.max() - floor.min() < 8.0:
         return None  # no cast to speak of: the first look was the right one
     gains = np.clip(floor.mean() / floor, 0.5, 2.0)
-    return cv2.multiply(band, tuple(float(g) for g in gains) + (0.0,), dtype=cv2.CV_8U)
+    return scale_channels(band, tuple(float(g) for g in gains))
+
+
+#: Every uint8 value in each channel: the look-up table of a per-channel operation is that operation on it.
+_RAMP = np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], 3, axis=2)
+
+
+def mean_rgb(image: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """(3,) float64: ``cv2.mean(image, mask)[:3]``, bit for bit, several times faster on a uint8 RGB band.
+
+    cv2.mean adds each channel's values exactly (integers) and multiplies the sums by 1 / count;
+    this does the same with ``cv2.sumElems`` over the image with the pixels outside the mask set to
+    0 (tests/test_perception_line.py checks it against cv2.mean, where sum * (1 / n) and sum / n differ).
+    """
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        return np.array(cv2.mean(image, mask=mask)[:3], dtype=np.float64)
+    if mask is None:
+        n, sums = image.shape[0] * image.shape[1], cv2.sumElems(image)
+    else:
+        n, sums = cv2.countNonZero(mask), cv2.sumElems(cv2.bitwise_and(image, image, mask=mask))
+    if n == 0:
+        return np.zeros(3)
+    scale = 1.0 / n
+    return np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale])
+
+
+def scale_channels(band: np.ndarray, gains: tuple[float, float, float]) -> np.ndarray:
+    """``cv2.multiply(band, gains + (0,), dtype=cv2.CV_8U)``, bit for bit, about 3x faster on a uint8 RGB band.
+
+    Each output channel depends on that channel's value alone, so the multiply runs once on the 256
+    values and is applied as a per-channel look-up table (tests/test_perception_line.py checks it).
+    """
+    gains4 = tuple(float(g) for g in gains) + (0.0,)
+    if band.dtype != np.uint8 or band.ndim != 3 or band.shape[2] != 3:
+        return cv2.multiply(band, gains4, dtype=cv2.CV_8U)
+    return cv2.LUT(band, cv2.multiply(_RAMP, gains4, dtype=cv2.CV_8U))
 
 
 def _robust_in_band(band: np.ndarray, cfg: LineDetector) -> LineObservation:

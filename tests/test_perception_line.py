@@ -207,3 +207,24 @@ def test_detect_line_dispatches_on_method() -> None:
     robust = LineDetector(method="robust")
     assert detect_line(img, column) == find_line_column(img, column.band, column.smoothing_px)
     assert detect_line(img, robust) == find_line_robust(img, robust)
+
+
+def test_mean_and_channel_scaling_shortcuts_are_opencvs_bit_for_bit() -> None:
+    """mean_rgb and scale_channels stand in for cv2.mean and cv2.multiply in the white-balance look
+    (and read_floor): the same floats and bytes on row-strided bands of every size, or runs change."""
+    from perception.line import mean_rgb, scale_channels
+
+    rng = np.random.default_rng(7)
+    reciprocal_differs = 0
+    for trial in range(300):
+        h, w = [(24, 640), (1, 1), (3, 17), (24, 641), (144, 640)][trial % 5]
+        band = rng.integers(0, 256, (2 * h, w, 3), dtype=np.uint8)[::2]  # like sampled_rows: a strided view
+        mask = (rng.random((h, w)) < rng.uniform(0.0, 1.0)).astype(np.uint8)
+        assert tuple(mean_rgb(band, mask)) == cv2.mean(band, mask=mask)[:3]
+        assert tuple(mean_rgb(band)) == cv2.mean(band)[:3]
+        n = cv2.countNonZero(mask)
+        sums = cv2.sumElems(cv2.bitwise_and(band, band, mask=mask))
+        reciprocal_differs += any(n and s * (1.0 / n) != s / n for s in sums[:3])
+        gains = tuple(float(g) for g in rng.uniform(0.5, 2.0, 3))
+        assert np.array_equal(scale_channels(band, gains), cv2.multiply(band, gains + (0.0,), dtype=cv2.CV_8U))
+    assert reciprocal_differs > 0  # the data tells sum * (1 / n) from sum / n
