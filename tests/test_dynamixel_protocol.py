@@ -186,6 +186,18 @@ def test_a_corrupt_reply_is_retried_and_the_retry_succeeds(opencr):
     assert first.raw == second.raw
 
 
+def test_a_late_answer_to_a_timed_out_request_is_not_taken_for_the_next_one(opencr):
+    """A device too busy to answer in time (CI saw it: the emulator starved of CPU) answers the timed-out
+    request together with the next one. The ping's late answer (3 data bytes) arrives first; the read must
+    pass over it and take its own, not fail "read of 4 bytes at 2 from ID 200 returned 3"."""
+    opencr.late_replies = 1
+    with DynamixelLink(opencr.path, timeout_s=0.03, retries=0) as link:
+        with pytest.raises(PacketTimeout):
+            link.ping(200)
+        assert link.read_int(200, 2, 4) == 2  # model information, from the read's own answer
+        assert link.retried == 0
+
+
 def test_corrupt_replies_every_time_fail_with_a_crc_error(opencr):
     opencr.corrupt_all = True
     with DynamixelLink(opencr.path, retries=1) as link:

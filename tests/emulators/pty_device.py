@@ -39,6 +39,8 @@ class PtyDevice(abc.ABC):
         self.corrupt_replies = 0     # send the next N replies with a broken CRC
         self.corrupt_all = False     # every reply with a broken CRC
         self.error_replies: list[int] = []  # error numbers for the next replies, in order
+        self.late_replies = 0        # hold the next N answers back and send each just before the next answer
+        self._late: list[bytes] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._buffer = bytearray()
@@ -158,6 +160,10 @@ class PtyDevice(abc.ABC):
                 self.corrupt_replies = max(0, self.corrupt_replies - 1)
                 reply = reply[:-1] + bytes([reply[-1] ^ 0x5A])
             out.append(reply)
+        out, self._late = self._late + out, []
+        if self.late_replies > 0:  # a device too busy to answer in time: the answer comes with the next one
+            self.late_replies -= 1
+            out, self._late = [], out
         return out
 
     def _send(self, data: bytes) -> None:

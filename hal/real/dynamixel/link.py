@@ -107,11 +107,13 @@ class DynamixelLink:
     # ---------------------------------------------------------- transactions
 
     def transact(self, device_id: int, instruction: int, params: bytes = b"", *, replies: int = 1,
-                 reply_ids: Iterable[int] | None = None) -> list[Packet]:
+                 reply_ids: Iterable[int] | None = None, reply_length: int | None = None) -> list[Packet]:
         """Send one instruction and collect ``replies`` status packets, with bounded retries.
 
         ``reply_ids`` lists who must answer, in order (default: ``device_id``). The packets
-        are returned unchecked for errors; the typed helpers below check them.
+        are returned unchecked for errors; the typed helpers below check them. ``reply_length``:
+        the data bytes a clean answer carries; a clean status packet with another count is a late
+        answer to an earlier, timed-out attempt (a busy line or device), and is passed over.
         """
         ids = list(reply_ids) if reply_ids is not None else [device_id] * replies
         packet = encode_instruction(device_id, instruction, params)
@@ -120,7 +122,7 @@ class DynamixelLink:
         with self._lock:
             for attempt in range(self.retries + 1):
                 try:
-                    result = self._exchange(packet, ids)
+                    result = self._exchange(packet, ids, reply_length)
                 except (PacketTimeout, CorruptPacket) as exc:
                     last = exc
                     self.failed_attempts += 1
@@ -138,7 +140,7 @@ class DynamixelLink:
         with self._lock:
             self._write(packet)
 
-    def _exchange(self, packet: bytes, ids: list[int]) -> list[Packet]:
+    def _exchange(self, packet: bytes, ids: list[int], reply_length: int | None = None) -> list[Packet]:
         port = self._port()
         try:
             port.reset_input_buffer()
@@ -152,6 +154,8 @@ class DynamixelLink:
             got = self._reader.next_packet()  # may raise CorruptPacket
             if got is not None:
                 expected = ids[len(out)]
+                if got.is_status and reply_length is not None and not got.error_number and len(got.params) != reply_length:
+                    continue  # a late answer to an attempt that timed out: not this one's
                 if got.is_status and got.device_id == expected:
                     out.append(got)
                 elif got.is_status:
@@ -190,14 +194,14 @@ class DynamixelLink:
 
     def ping(self, device_id: int) -> tuple[int, int]:
         """(model number, firmware version) of ``device_id``."""
-        (status,) = self.transact(device_id, Instruction.PING)
+        (status,) = self.transact(device_id, Instruction.PING, reply_length=3)
         check_status(status, device_id, allow_alert=True)
         if len(status.params) != 3:
             raise CorruptPacket(f"ping reply from ID {device_id} has {len(status.params)} parameter bytes, expected 3")
         return unpack_int(status.params[:2]), status.params[2]
 
     def read(self, device_id: int, address: int, length: int, *, allow_alert: bool = False) -> bytes:
-        (status,) = self.transact(device_id, Instruction.READ, read_params(address, length))
+        (status,) = self.transact(device_id, Instruction.READ, read_params(address, length), reply_length=length)
         check_status(status, device_id, allow_alert=allow_alert)
         if len(status.params) != length:
             raise CorruptPacket(f"read of {length} bytes at {address} from ID {device_id} "
@@ -209,7 +213,7 @@ class DynamixelLink:
         return unpack_int(self.read(device_id, address, size, allow_alert=allow_alert), signed=signed)
 
     def write(self, device_id: int, address: int, data: bytes, *, allow_alert: bool = False) -> None:
-        (status,) = self.transact(device_id, Instruction.WRITE, write_params(address, data))
+        (status,) = self.transact(device_id, Instruction.WRITE, write_params(address, data), reply_length=0)
         check_status(status, device_id, allow_alert=allow_alert)
 
     def write_int(self, device_id: int, address: int, value: int, size: int, *, allow_alert: bool = False) -> None:
@@ -224,7 +228,7 @@ class DynamixelLink:
         """One Sync Read (0x82); every device answers in the order listed."""
         ids = list(ids)
         replies = self.transact(BROADCAST_ID, Instruction.SYNC_READ, sync_read_params(address, length, ids),
-                                reply_ids=ids)
+                                reply_ids=ids, reply_length=length)
         out: dict[int, bytes] = {}
         for device_id, status in zip(ids, replies):
             check_status(status, device_id, allow_alert=allow_alert)
