@@ -192,7 +192,9 @@ class ColourDecider:
         patch over the band and beyond it, so no edge is in the band and only q itself counts.
         """
         w = self._whiten[k] @ y
-        if on_patch:
+        if covered:  # the band is all patch: neither floor nor tape is in it
+            best = float("inf")
+        elif on_patch:
             best = _segment_distance(w, self._zero, self._w_floor[k])
         else:
             best = _segment_distance(w, self._w_dark[k], self._w_bright[k])

@@ -180,3 +180,29 @@ def test_a_patch_under_flicker_beating_with_the_frame_rate_is_read_on_every_fram
     assert alone.count("nothing") >= 8  # the case: every other frame, read alone, names nothing ...
     assert read[1:] == ["orange"] * 19  # ... and the pair names the patch
     assert "yellow" not in read + alone
+
+
+
+def test_a_blue_just_off_the_floor_is_read_where_the_patch_covers_the_band() -> None:
+    """Random lab 69 (its calibration lap, tests/fixtures/random_lab_69_calibration.yaml): its blue is 10.5
+    RGB units from the floor, the envelope's least. The patch detector saw offices 8 and 9's patches over the
+    whole band, but the reading, about (121, 130, 138.5) on a tracked floor of (119.3, 127.3, 128.9), was
+    explained by floor and tape about as well as by blue, so it named nothing: the patch was never entered,
+    the hidden tape counted as a lost line and the run timed out. Where the detector sees the band covered,
+    neither floor nor tape is in it, so they are no explanation; at a patch's edge they still are, and the
+    floor itself still reads nothing."""
+    from missions.calibration_file import load_calibration
+    from perception.calibrated import CalibratedClassifier
+
+    model = load_calibration(Path(__file__).parent / "fixtures" / "random_lab_69_calibration.yaml").to_model()
+
+    def read(rgb: list[float], covered: bool) -> str:
+        classifier = CalibratedClassifier(model, track=False)
+        classifier.background.floor = np.array([119.28, 127.26, 128.93])  # as followed on the run
+        classifier.background.line = np.array([48.89, 54.31, 55.57])
+        return classifier.classify(np.array(rgb), on_patch=True, covered=covered)
+
+    for blue in ([121.16, 130.03, 138.53], [121.3, 129.97, 138.72]):  # two frames on office 8's patch
+        assert read(blue, covered=True) == "blue"
+        assert read(blue, covered=False) == "nothing"
+    assert read([119.28, 127.26, 128.93], covered=True) == "nothing"
