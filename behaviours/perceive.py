@@ -95,11 +95,10 @@ class Perceive(MissionBehaviour):
             state.line_lost_crossing = False
         rgb = read_colour(image, self.colour_cfg)
         held = state.pending is not None and self.patches.active
-        if held:
-            self._delivered_on = state.tracker.episode
         self.patch = seen = self.patches.observe(image)  # patch or not: the colour-agnostic detector
         if held:  # a delivery turn swings the camera off the patch and back: the patch was not left, so
             self.patches.active = True  # back on it is still on it (not a new entry, which needs floor in view)
+            self._delivered_on = state.tracker.episode
         if isinstance(self.classifier, CalibratedClassifier):
             detail = self.classifier.classify_detail(rgb, on_patch=seen.patch, covered=seen.covered)
         else:
