@@ -456,3 +456,22 @@ def test_the_shipped_course_mission_delivers_on_its_first_lap_on_seed_2() -> Non
     summary = run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=2)).summary()
     assert summary["outcome"] == "completed" and [d["true_office"] for d in summary["deliveries"]] == [4, 6, 8]
     assert summary["false_deliveries"] == [] and summary["sim_time_s"] < 120, summary["sim_time_s"]
+
+
+@pytest.mark.parametrize("sigma_px", [0.0, 0.6, 2.5, 4.0])
+def test_blurred_edges_are_the_rounded_saturated_gaussian_blur(sigma_px: float) -> None:
+    """blur_edges skips the float copies of the plain formula (fresh memory is most of a world's
+    cost); the bytes it gives must be the formula's, half-way values and the palette's ends included."""
+    from hal.sim.world_generated import blur_edges
+
+    rng = np.random.default_rng(3)
+    floor = np.full((120, 160, 3), 178.0, np.float32)
+    for _ in range(30):
+        r, c, h, w = rng.integers(0, 110), rng.integers(0, 150), rng.integers(1, 30), rng.integers(1, 30)
+        floor[r:r + h, c:c + w] = rng.choice([0, 25, 254.5, 255, 60.5], size=3)
+    got = blur_edges(floor, sigma_px * 0.004, 0.004)
+    blurred = cv2.GaussianBlur(floor, (0, 0), sigma_px, borderType=cv2.BORDER_REPLICATE) if sigma_px else floor
+    assert got.dtype == np.uint8
+    np.testing.assert_array_equal(got, np.clip(np.rint(blurred), 0, 255).astype(np.uint8))
+    below = floor - 40.0  # not a floor's colours: negative values saturate at 0, not fold
+    np.testing.assert_array_equal(blur_edges(below, 0.0, 0.004), np.clip(np.rint(below), 0, 255).astype(np.uint8))

@@ -116,12 +116,20 @@ def place_on_straights(loop: RoundedLoop, count: int, length: float) -> np.ndarr
 
 
 def blur_edges(image: np.ndarray, edge_blur_m: float, metres_per_px: float) -> np.ndarray:
-    """Mix colours across edges as a real camera's optics and tape edges would."""
+    """Mix colours across edges as a real camera's optics and tape edges would.
+
+    The same bytes as ``clip(rint(GaussianBlur(float32 image)), 0, 255)``, with no float copies
+    between: a world is 20 MB of float32, and fresh memory is what a process pays for (0.5 s of
+    a lab.yaml run's start-up, page faults mostly). ``convertScaleAbs`` rounds half to even and
+    saturates as rint and clip do; the abs is a no-op on the non-negative blur of a floor.
+    """
     sigma = edge_blur_m / metres_per_px
-    out = image.astype(np.float32)
+    out = np.ascontiguousarray(image, dtype=np.float32)  # a float32 floor as it is: the blur makes the copy
     if sigma > 0:
         out = cv2.GaussianBlur(out, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    if out.size and float(out.min()) < 0.0:  # not a floor's colours: abs would fold them
+        return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    return cv2.convertScaleAbs(out)
 
 
 def patch_rect_mask(
