@@ -77,6 +77,10 @@ def test_an_envelope_override_narrows_the_draw() -> None:
     with pytest.raises(ValueError):
         SimSpec.model_validate({"palette": PALETTE, "randomize": {"seed": 1, "unknown": 2}})
     with pytest.raises(ValueError, match="no palette"):  # an envelope nothing fits is refused, saying so
+        spec(1, patch_distance=[10, 20], min_patch_separation=39)
+    # colours at most 11 from the floor cannot be 30 apart: refused at once, naming both fields
+    # (it took 1000 x 1000 draws, ~25 s, before)
+    with pytest.raises(ValueError, match="at most 22 apart, expected min_patch_separation <= 22, found 30"):
         spec(1, patch_distance=[10, 11], min_patch_separation=30)
 
 

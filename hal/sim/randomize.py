@@ -78,6 +78,12 @@ def draw_palette(r: Randomize, palette: dict[str, list[float]]) -> dict[str, lis
     rng = _rng(r, _PALETTE)
     names = [k for k in palette if k not in ("floor", "line")]
     hues = {k: NAMED_HUES.get(k.lower(), _hue_of(palette[k])) for k in names}
+    reach = max(r.patch_distance)
+    if len(names) > 1 and 2.0 * reach < r.min_patch_separation:  # two colours within reach of one floor
+        raise ValueError(  # are at most 2 x reach apart: say so now, not after 1000 x 1000 draws (~25 s)
+            f"sim.randomize: no palette fits the envelope: patch colours at most patch_distance {reach:g} RGB "
+            f"units from the floor are at most {2.0 * reach:g} apart, expected min_patch_separation <= "
+            f"{2.0 * reach:g}, found {r.min_patch_separation:g}")
     for _ in range(1000):
         grey = _uniform(rng, r.floor_grey)
         floor = grey + chroma_rgb(_uniform(rng, r.floor_tint), _uniform(rng, r.floor_hue_deg))
