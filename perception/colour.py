@@ -31,6 +31,7 @@ from perception.config import (
 )
 from perception.line import (
     LineObservation,
+    balance_on_floor,
     band_rows,
     chroma,
     grey_percentile,
@@ -57,23 +58,27 @@ def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
 
 
 def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45.0, *,
-               tight: bool = False) -> np.ndarray | None:
+               tight: bool = False, balance: bool = False) -> np.ndarray | None:
     """Mean RGB of the band's bright, unsaturated pixels (the floor), None if too few.
 
     Used between patches to follow lighting drift; on a washed-out light patch it would
     return the patch, so call it only while no patch is being read. ``tight``: only pixels
     within the sensor noise of the floor's level, so the tape's blurred edges do not darken
     the reading when the tape fills much of the band (a narrow lens looking straight down).
+    ``balance``: where too few pixels are unsaturated, look again with the band's colours
+    balanced on its brighter half (:func:`~perception.line.balance_on_floor`): a warm, bright
+    light makes the grey floor itself "saturated" (240, 211, 183 is 57 from grey), and a floor
+    that is never read again is never followed (soak lighting_steps seed 38). A band that is all
+    patch balances to grey too, so only callers that know the tape is in view pass it.
     """
     band = sampled_rows(image, reading.band)
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
-    unsaturated = cv2.threshold(chroma(band), max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
-    if cv2.countNonZero(unsaturated) < MIN_FLOOR_FRACTION * grey.size:
-        return None
-    bright = grey_percentile(grey, unsaturated, 90.0)
-    dim = cv2.threshold(grey, FLOOR_BRIGHTNESS * bright, 1, cv2.THRESH_BINARY)[1]  # 1 if bright enough
-    mask = cv2.bitwise_and(unsaturated, dim)
-    if cv2.countNonZero(mask) < MIN_FLOOR_FRACTION * grey.size:
+    mask = _bright_unsaturated(band, grey, max_chroma)
+    if mask is None and balance:
+        balanced = balance_on_floor(band)
+        if balanced is not None:
+            mask = _bright_unsaturated(balanced, grey, max_chroma)
+    if mask is None:
         return None
     if tight:
         # the floor is the brightest large mode: its noise from the spread at the top of the candidates
@@ -84,6 +89,19 @@ def read_floor(image: np.ndarray, reading: ColourReading, max_chroma: float = 45
         if cv2.countNonZero(close) >= MIN_FLOOR_FRACTION / 2 * grey.size:
             mask = close
     return mean_rgb(band, mask)  # cv2.mean(band, mask)[:3], bit for bit
+
+
+def _bright_unsaturated(band: np.ndarray, grey: np.ndarray, max_chroma: float) -> np.ndarray | None:
+    """1 on the band's unsaturated pixels near the brightest of them (the floor), None if too few."""
+    unsaturated = cv2.threshold(chroma(band), max_chroma, 1, cv2.THRESH_BINARY_INV)[1]
+    if cv2.countNonZero(unsaturated) < MIN_FLOOR_FRACTION * grey.size:
+        return None
+    bright = grey_percentile(grey, unsaturated, 90.0)
+    dim = cv2.threshold(grey, FLOOR_BRIGHTNESS * bright, 1, cv2.THRESH_BINARY)[1]  # 1 if bright enough
+    mask = cv2.bitwise_and(unsaturated, dim)
+    if cv2.countNonZero(mask) < MIN_FLOOR_FRACTION * grey.size:
+        return None
+    return mask
 
 
 @dataclass(frozen=True)
@@ -157,8 +175,9 @@ class NearestClassifier:
         self.floor_seen = (1.0 - rate) * self.floor_seen + rate * np.asarray(rgb, dtype=np.float64)
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
-        """A frame with no patch in view: follow the floor colour (the band's bright grey pixels)."""
-        self.observe_floor(read_floor(image, reading, tight=True))
+        """A frame with no patch in view: follow the floor colour (the band's bright grey pixels;
+        balanced first under a colour cast when the tape shows, so the band is floor and tape)."""
+        self.observe_floor(read_floor(image, reading, tight=True, balance=line.found))
 
     def gains(self) -> np.ndarray:
         """Per-channel gains that map the floor seen now onto the calibration floor."""

@@ -197,7 +197,7 @@ class Background:
             return
         # No pixel looks like the floor we follow: the light changed, or a patch is coming
         # into view. Only a change that stays put for STEP_FRAMES frames is the light.
-        step = self._steady_change(read_floor(image, reading))
+        step = self._steady_change(read_floor(image, reading, balance=line.found))  # tape in view: no patch
         if step is not None:
             step = read_floor_like(image, reading, step)  # the same pixels as every other floor reading
         if step is not None:
