@@ -41,12 +41,19 @@ class LineSearch(Strict):
     )
     angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(0.6, description="Sweep turn rate, rad/s.")
     ahead_m: NonNegative = Field(
-        0.5, description="Last, drive this far straight on from where the line was last seen (a longer gap)."
+        0.5, description="Last, drive this far straight on from where the line was last seen (a longer gap); "
+        "where the tape bent (lost_line.follow_bend), along its arc."
     )
 
 
 class LostLine(Strict):
     speed: NonNegative = Field(0.02, description="Speed while the line is lost (straight ahead), m/s.")
+    follow_bend: bool = Field(
+        True, description="While lost, drive on along the arc the tape bent along before it (the circle through "
+        "where the camera saw it, 0.04-0.16 m before the loss, in the odometry frame), not straight: a gap in "
+        "a corner is crossed along the corner; a search's second drive on there follows the same arc. Where "
+        "the tape ran straight (bent less than 0.5 /m): straight ahead, as without it."
+    )
     timeout_s: Positive = Field(
         3.0, description="After this long lost: search if `search` is set, else the mission fails (robot stopped)."
     )

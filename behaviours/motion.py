@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 import py_trees
@@ -40,6 +41,16 @@ TRAIL_MAX_BEND_DEG = 3.0
 TRAIL_MAX_AGE_S = 2.0
 #: The crossing steers for the point this far ahead on the tape's fitted line (pure pursuit).
 PURSUIT_M = 0.3
+#: The tape's bend where the line was lost is read from this much of the trail ...
+CURVE_FIT_M = 0.12
+#: ... before its newest this much (the line band sees the tape's cut end there, not its course) ...
+CURVE_SKIP_M = 0.04
+#: ... never taken sharper than this (1/m; lab.yaml's corners: 1/0.6): a weave or a slip is no corner ...
+MAX_CURVATURE = 2.5
+#: ... nor a bend gentler than this one (a straight, with the line follower's weave).
+MIN_CURVATURE = 0.5
+#: A drive on along the tape's arc steers for the point this far on along it (pure pursuit).
+ARC_PURSUIT_M = 0.15
 
 
 class TapeTrail:
@@ -92,6 +103,67 @@ class TapeTrail:
         on_line = centre + float((pts[0] - centre) @ d) * d  # the newest sighting, on the fitted line
         return float(on_line[0]), float(on_line[1]), direction
 
+    def bend(self, now: float) -> TapeArc | None:
+        """The arc the tape ran along over CURVE_FIT_M of the trail before its newest CURVE_SKIP_M, in the
+        odometry frame: the least-squares circle through the points' offsets from their chord (an arc's
+        offset at the share u of its chord L is L^2 u (1 - u) / (2 R), away from the turn). The newest
+        sightings are left out: where the tape ends in a gap, the line band sees its cut end, not its
+        course. None when the newest sighting is stale, the trail too short to tell or the tape straight
+        (bent less than MIN_CURVATURE)."""
+        if not self.points or now - self.points[-1][0] > TRAIL_MAX_AGE_S:
+            return None
+        recent: list[tuple[float, float]] = []
+        length, last = 0.0, None
+        for _t, x, y in reversed(self.points):
+            if last is not None:
+                length += math.dist(last, (x, y))
+                if length > CURVE_SKIP_M + CURVE_FIT_M:
+                    break
+            if length >= CURVE_SKIP_M:
+                recent.append((x, y))
+            last = (x, y)
+        if len(recent) < TRAIL_MIN_POINTS or length < CURVE_SKIP_M + 0.9 * CURVE_FIT_M:
+            return None
+        pts = np.array(recent[::-1])  # oldest first
+        chord = pts[-1] - pts[0]
+        span = float(np.linalg.norm(chord))
+        if span < 0.5 * CURVE_FIT_M:
+            return None
+        along = chord / span
+        rel = pts - pts[0]
+        u = (rel @ along) / span
+        g = u * (1.0 - u)
+        left = rel[:, 1] * along[0] - rel[:, 0] * along[1]  # offset left of the chord
+        sag = float(left @ g) / max(float(g @ g), 1e-12)  # offset = sag u (1 - u), right of it on a left turn
+        curvature = max(-MAX_CURVATURE, min(MAX_CURVATURE, -2.0 * sag / span**2))
+        if abs(curvature) < MIN_CURVATURE:
+            return None
+        direction = math.atan2(float(chord[1]), float(chord[0])) + curvature * span / 2.0  # the tangent at the end
+        return TapeArc(float(pts[-1][0]), float(pts[-1][1]), direction, curvature)
+
+
+@dataclass(frozen=True)
+class TapeArc:
+    """Where the tape ran on into a gap, in the odometry frame: from (x, y), heading ``direction``,
+    bending at ``curvature`` (1/m, left positive)."""
+
+    x: float
+    y: float
+    direction: float
+    curvature: float
+
+    def steer(self, odo: Odometry) -> float:
+        """The curvature (1/m) that brings the robot back onto this arc and along it: pure pursuit of the
+        point ARC_PURSUIT_M on along the arc past the robot's nearest point on it."""
+        k = self.curvature
+        radius = 1.0 / k
+        cx, cy = self.x - radius * math.sin(self.direction), self.y + radius * math.cos(self.direction)
+        angle = math.atan2(odo.y - cy, odo.x - cx)  # the robot's bearing from the arc's centre
+        goal = angle + ARC_PURSUIT_M * k  # on along the arc (the turn's own sense)
+        gx, gy = cx + abs(radius) * math.cos(goal), cy + abs(radius) * math.sin(goal)
+        alpha = wrap_angle(math.atan2(gy - odo.y, gx - odo.x) - odo.theta)
+        return max(-2.0 * MAX_CURVATURE, min(2.0 * MAX_CURVATURE, 2.0 * math.sin(alpha) / ARC_PURSUIT_M))
+
 
 class Halt(MissionBehaviour):
     """Command zero velocity; RUNNING (hold still) or a fixed status."""
@@ -108,7 +180,11 @@ class Halt(MissionBehaviour):
 
 
 class FollowLine(MissionBehaviour):
-    """P/PD/PID on the line position; straight ahead while lost, failing after a timeout."""
+    """P/PD/PID on the line position; while lost, on along the tape's last bend (``lost_line.follow_bend``,
+    straight ahead on a straight), failing after a timeout.
+
+    A gap in the tape in a corner: driven straight on, the camera (it sees some 8 cm to each side) leaves
+    the tape's arc within 0.2 m; along the arc the tape ran on before the gap it finds the tape after it."""
 
     moves = True
 
@@ -129,6 +205,8 @@ class FollowLine(MissionBehaviour):
         self._last_error: float | None = None
         self._last_time: float | None = None
         self._lost_since: float | None = None
+        #: the arc the tape bent along where the line was lost (None: straight); the lost-line drive follows it
+        self.lost_bend: TapeArc | None = None
         self.trail = TapeTrail()  # where the tape was seen since this leaf last took over (a crossing reads it)
 
     def initialise(self) -> None:
@@ -138,6 +216,7 @@ class FollowLine(MissionBehaviour):
         self._lost_since = None
         self._sent = None
         self.trail.clear()  # a patch, a search or a delivery since: the tape is seen afresh
+        self.lost_bend = None  # ... and a search after this leaf's next loss reads that loss's bend, no older one
 
     def terminate(self, new_status: Status) -> None:
         """Pre-empted: stop the wheels, unless (hand_over 'moving') another leaf has commanded them since this
@@ -161,13 +240,17 @@ class FollowLine(MissionBehaviour):
         if not line.found or line.position_px is None:
             if self._lost_since is None:
                 self._lost_since = now
-                state.event(now, "line_lost")
+                self.lost_bend = self.trail.bend(now) if self.cfg.lost_line.follow_bend else None
+                state.event(now, "line_lost", **({} if self.lost_bend is None else
+                                                 {"curvature": round(self.lost_bend.curvature, 2)}))
             if now - self._lost_since > self.cfg.lost_line.timeout_s:
                 self.hal.stop()
                 state.failure = f"line lost for more than {self.cfg.lost_line.timeout_s:g} s"
                 return Status.FAILURE
-            self._command(self.cfg.lost_line.speed, 0.0)
-            self.feedback_message = "line lost: straight ahead"
+            speed, odo = self.cfg.lost_line.speed, self.hal.odometry()
+            bend = self.lost_bend if odo is not None else None
+            self._command(speed, 0.0 if bend is None or odo is None else speed * bend.steer(odo))
+            self.feedback_message = "line lost: straight ahead" if bend is None else "line lost: on along the bend"
             return Status.RUNNING
         if self._lost_since is not None:
             state.event(now, "line_found", lost_s=now - self._lost_since)

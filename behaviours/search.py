@@ -1,19 +1,22 @@
 """Finding a lost line: back up to where it was last seen and sweep; drive on; or stop and fail.
 
-Why these moves: line following already drives straight on while the line is lost, which
-bridges a short gap in the tape. When that is not enough, the tape was left behind: a turn
-too sharp for the controller, a slip or a kidnap put the robot off it. So the search reverses
-(on odometry, holding the heading) to where the line was last seen, then turns in place,
-first towards the side the line was last seen on: the camera, ahead of the axle, sweeps an
-arc across the tape. Tape seen at one side of the image is crept towards, steering onto it,
-until it is in the middle. If the line is lost again at the same place, what the search found
-leads nowhere (a long gap, a patch that was not recognised): the next search drives straight
-on past the place instead, along the line as the robot followed it before its first search
-there (the sweep that found the tape may have left the robot pointing across it). If that
-finds nothing either, or the line is lost there a third time, the robot stops and the mission
-fails rather than wander off or shuttle for ever. A search cut short by another branch (a
-patch read on the way) is not a loss of its own: with the line still unseen, the next search
-goes on with the legs it had left.
+Why these moves: line following already drives on while the line is lost (straight, or along
+the tape's last bend), which bridges a short gap in the tape. When that is not enough, the tape
+was left behind: a turn too sharp for the controller, a slip or a kidnap put the robot off it.
+So the search reverses (on odometry, holding the heading) to where the line was last seen, then
+turns in place, first towards the side the line was last seen on: the camera, ahead of the
+axle, sweeps an arc across the tape. Tape seen at one side of the image is crept towards,
+steering onto it, until it is in the middle. If the line is lost again at the same place, what
+the search found leads nowhere (a long gap, a patch that was not recognised): the next search
+drives straight on past the place instead, along the line as the robot followed it before its
+first search there (the sweep that found the tape may have left the robot pointing across it),
+or, where the tape was bending when the line was first lost there, along the arc it bent along
+(a gap in a corner: straight on, the camera leaves the arc within 0.2 m). Driving on past the
+place is driving along the loop: a patch seen on the way is read (a gap may reach from one
+patch to the next, hiding all the tape between them). If that finds nothing either, or the
+line is lost there a third time, the robot stops and the mission fails rather than wander off
+or shuttle for ever. A search cut short by another branch (a patch read on the way) is not a
+loss of its own: with the line still unseen, the next search goes on with the legs it had left.
 
 A search that drives along the loop (backing up, driving on) may pass a patch it does not
 read (one the changed light washed out, say) or back onto the one just read, which the
@@ -29,7 +32,7 @@ import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
 from behaviours.config import LineSearch
-from behaviours.motion import wrap_angle
+from behaviours.motion import FollowLine, TapeArc, wrap_angle
 
 Status = py_trees.common.Status
 
@@ -110,10 +113,12 @@ class SearchLine(MissionBehaviour):
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
+        self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
         self._found_at, self._repeats, self._paused, self._along = None, 0, None, None
+        self._bend = None
 
     def initialise(self) -> None:
         state = self.state
@@ -142,6 +147,8 @@ class SearchLine(MissionBehaviour):
         if self._repeats == 0:
             seen = state.line_seen
             self._along = seen.odometry.theta if seen is not None and seen.odometry is not None else None
+            follower = None if from_crossing else self._follower()  # patches lie on straights
+            self._bend = follower.lost_bend if follower is not None else None
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
             if from_crossing:  # off a patch beside the tape, or on one the colours no longer show: on
                 self._legs.append(("ahead", self.cfg.ahead_m))
@@ -155,6 +162,13 @@ class SearchLine(MissionBehaviour):
         state.searched = True  # backing up, sweeping and creeping: the odometer's distance is off the loop's
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
+
+    def _follower(self) -> FollowLine | None:
+        """The tree's line follower (None when there is none, as in a bare test): it knows the tape's bend."""
+        root: py_trees.behaviour.Behaviour = self
+        while root.parent is not None:
+            root = root.parent
+        return next((node for node in root.iterate() if isinstance(node, FollowLine)), None)
 
     def _resumes(self, paused: tuple[float, float, float], x: float, y: float, now: float) -> bool:
         """Whether this search goes on with the one cut short at ``paused`` (see RESUME_WITHIN_S)."""
@@ -201,11 +215,17 @@ class SearchLine(MissionBehaviour):
             self._start_leg(odo.x, odo.y)
         while self._legs:
             kind, goal = self._legs[0]
+            # driving on past the place is driving along the loop, as line following does: a patch seen on
+            # the way is the next one, to be read (the module docstring)
+            state.searching = kind != "ahead"
             if kind in ("back", "ahead"):
                 if math.dist(self._origin, (odo.x, odo.y)) < goal:
                     if goal > ALONG_M:
                         state.search_moved = True  # it may pass a patch unread, or back onto the last one
-                    steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
+                    if kind == "ahead" and self._repeats and self._bend is not None:  # a gap in a corner:
+                        steer = self.cfg.speed * self._bend.steer(odo)  # on along the arc the tape bent along
+                    else:
+                        steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
                     self.hal.command(-self.cfg.speed if kind == "back" else self.cfg.speed, steer)
                     return Status.RUNNING
             else:
