@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,20 +73,25 @@ class TapeTrail:
         c, s = math.cos(odo.theta), math.sin(odo.theta)
         self.points.append((time, odo.x + ahead * c - left * s, odo.y + ahead * s + left * c))
 
+    def _back_from_newest(self) -> Iterator[tuple[float, float, float]]:
+        """(distance along the trail from the newest sighting, x, y) of each sighting, newest first."""
+        length, last = 0.0, None
+        for _t, x, y in reversed(self.points):
+            if last is not None:
+                length += math.dist(last, (x, y))
+            yield length, x, y
+            last = (x, y)
+
     def line(self, now: float, heading: float) -> tuple[float, float, float] | None:
         """(x, y, direction) of the straight the tape's last TRAIL_FIT_M follows (odometry frame), None if
         too few recent sightings; the direction is the one within 90 degrees of ``heading``."""
         if not self.points or now - self.points[-1][0] > TRAIL_MAX_AGE_S:
             return None
         recent: list[tuple[float, float]] = []
-        length, last = 0.0, None
-        for _t, x, y in reversed(self.points):
-            if last is not None:
-                length += math.dist(last, (x, y))
-                if length > TRAIL_FIT_M:
-                    break
+        for length, x, y in self._back_from_newest():
+            if length > TRAIL_FIT_M:
+                break
             recent.append((x, y))
-            last = (x, y)
         pts = np.array(recent)
         if len(pts) < TRAIL_MIN_POINTS or float(np.linalg.norm(pts[0] - pts[-1])) < TRAIL_MIN_SPAN_M:
             return None
@@ -113,15 +119,12 @@ class TapeTrail:
         if not self.points or now - self.points[-1][0] > TRAIL_MAX_AGE_S:
             return None
         recent: list[tuple[float, float]] = []
-        length, last = 0.0, None
-        for _t, x, y in reversed(self.points):
-            if last is not None:
-                length += math.dist(last, (x, y))
-                if length > CURVE_SKIP_M + CURVE_FIT_M:
-                    break
+        length = 0.0
+        for length, x, y in self._back_from_newest():
+            if length > CURVE_SKIP_M + CURVE_FIT_M:
+                break
             if length >= CURVE_SKIP_M:
                 recent.append((x, y))
-            last = (x, y)
         if len(recent) < TRAIL_MIN_POINTS or length < CURVE_SKIP_M + 0.9 * CURVE_FIT_M:
             return None
         pts = np.array(recent[::-1])  # oldest first
@@ -205,8 +208,6 @@ class FollowLine(MissionBehaviour):
         self._last_error: float | None = None
         self._last_time: float | None = None
         self._lost_since: float | None = None
-        #: the arc the tape bent along where the line was lost (None: straight); the lost-line drive follows it
-        self.lost_bend: TapeArc | None = None
         self.trail = TapeTrail()  # where the tape was seen since this leaf last took over (a crossing reads it)
 
     def initialise(self) -> None:
@@ -216,7 +217,7 @@ class FollowLine(MissionBehaviour):
         self._lost_since = None
         self._sent = None
         self.trail.clear()  # a patch, a search or a delivery since: the tape is seen afresh
-        self.lost_bend = None  # ... and a search after this leaf's next loss reads that loss's bend, no older one
+        self.state.lost_bend = None  # ... and a search after this leaf's next loss reads that loss's bend, no older one
 
     def terminate(self, new_status: Status) -> None:
         """Pre-empted: stop the wheels, unless (hand_over 'moving') another leaf has commanded them since this
@@ -240,15 +241,15 @@ class FollowLine(MissionBehaviour):
         if not line.found or line.position_px is None:
             if self._lost_since is None:
                 self._lost_since = now
-                self.lost_bend = self.trail.bend(now) if self.cfg.lost_line.follow_bend else None
-                state.event(now, "line_lost", **({} if self.lost_bend is None else
-                                                 {"curvature": round(self.lost_bend.curvature, 2)}))
+                state.lost_bend = self.trail.bend(now) if self.cfg.lost_line.follow_bend else None
+                state.event(now, "line_lost", **({} if state.lost_bend is None else
+                                                 {"curvature": round(state.lost_bend.curvature, 2)}))
             if now - self._lost_since > self.cfg.lost_line.timeout_s:
                 self.hal.stop()
                 state.failure = f"line lost for more than {self.cfg.lost_line.timeout_s:g} s"
                 return Status.FAILURE
             speed, odo = self.cfg.lost_line.speed, self.hal.odometry()
-            bend = self.lost_bend if odo is not None else None
+            bend = state.lost_bend if odo is not None else None
             self._command(speed, 0.0 if bend is None or odo is None else speed * bend.steer(odo))
             self.feedback_message = "line lost: straight ahead" if bend is None else "line lost: on along the bend"
             return Status.RUNNING

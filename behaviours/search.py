@@ -32,7 +32,7 @@ import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
 from behaviours.config import LineSearch
-from behaviours.motion import FollowLine, TapeArc, wrap_angle
+from behaviours.motion import TapeArc, wrap_angle
 
 Status = py_trees.common.Status
 
@@ -147,8 +147,7 @@ class SearchLine(MissionBehaviour):
         if self._repeats == 0:
             seen = state.line_seen
             self._along = seen.odometry.theta if seen is not None and seen.odometry is not None else None
-            follower = None if from_crossing else self._follower()  # patches lie on straights
-            self._bend = follower.lost_bend if follower is not None else None
+            self._bend = None if from_crossing else state.lost_bend  # patches lie on straights
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
             if from_crossing:  # off a patch beside the tape, or on one the colours no longer show: on
                 self._legs.append(("ahead", self.cfg.ahead_m))
@@ -162,13 +161,6 @@ class SearchLine(MissionBehaviour):
         state.searched = True  # backing up, sweeping and creeping: the odometer's distance is off the loop's
         state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
         self.feedback_message = "searching for the line"
-
-    def _follower(self) -> FollowLine | None:
-        """The tree's line follower (None when there is none, as in a bare test): it knows the tape's bend."""
-        root: py_trees.behaviour.Behaviour = self
-        while root.parent is not None:
-            root = root.parent
-        return next((node for node in root.iterate() if isinstance(node, FollowLine)), None)
 
     def _resumes(self, paused: tuple[float, float, float], x: float, y: float, now: float) -> bool:
         """Whether this search goes on with the one cut short at ``paused`` (see RESUME_WITHIN_S)."""

@@ -7,7 +7,7 @@ py_trees' process-global blackboard: two runs (or two tests) never share state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,6 +17,9 @@ from localization.odometry import Odometer
 from perception.colour import NOTHING
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
+
+if TYPE_CHECKING:  # only a type: motion.py imports this module
+    from behaviours.motion import TapeArc
 
 
 @dataclass(frozen=True)
@@ -163,6 +166,7 @@ class MissionState:
     not_an_office: int = 0  # readings in a row judged not an office (a stain) by the distance driven
     doubt: Doubt | None = None  # the last reading, taken as an office but maybe a stain: the next one decides
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
+    lost_bend: TapeArc | None = None  # the arc the tape bent along where the line follower last lost it (None: straight)
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
     # localization and delivery
     updates: list[PatchUpdate] = field(default_factory=list)
