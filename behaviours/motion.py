@@ -9,14 +9,13 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
 
 import numpy as np
 import py_trees
 
 from behaviours.base import MissionBehaviour
 from behaviours.config import Crossing, LineFollowing
-from behaviours.state import LineSighting
+from behaviours.state import LineSighting, TapeArc
 from hal.base import Odometry
 from hal.camera_model import CameraModel
 from hal.config import CameraDevice
@@ -145,27 +144,17 @@ class TapeTrail:
         return TapeArc(float(pts[-1][0]), float(pts[-1][1]), direction, curvature)
 
 
-@dataclass(frozen=True)
-class TapeArc:
-    """Where the tape ran on into a gap, in the odometry frame: from (x, y), heading ``direction``,
-    bending at ``curvature`` (1/m, left positive)."""
-
-    x: float
-    y: float
-    direction: float
-    curvature: float
-
-    def steer(self, odo: Odometry) -> float:
-        """The curvature (1/m) that brings the robot back onto this arc and along it: pure pursuit of the
-        point ARC_PURSUIT_M on along the arc past the robot's nearest point on it."""
-        k = self.curvature
-        radius = 1.0 / k
-        cx, cy = self.x - radius * math.sin(self.direction), self.y + radius * math.cos(self.direction)
-        angle = math.atan2(odo.y - cy, odo.x - cx)  # the robot's bearing from the arc's centre
-        goal = angle + ARC_PURSUIT_M * k  # on along the arc (the turn's own sense)
-        gx, gy = cx + abs(radius) * math.cos(goal), cy + abs(radius) * math.sin(goal)
-        alpha = wrap_angle(math.atan2(gy - odo.y, gx - odo.x) - odo.theta)
-        return max(-2.0 * MAX_CURVATURE, min(2.0 * MAX_CURVATURE, 2.0 * math.sin(alpha) / ARC_PURSUIT_M))
+def steer_onto(arc: TapeArc, odo: Odometry) -> float:
+    """The curvature (1/m) that brings the robot back onto ``arc`` and along it: pure pursuit of the
+    point ARC_PURSUIT_M on along the arc past the robot's nearest point on it."""
+    k = arc.curvature
+    radius = 1.0 / k
+    cx, cy = arc.x - radius * math.sin(arc.direction), arc.y + radius * math.cos(arc.direction)
+    angle = math.atan2(odo.y - cy, odo.x - cx)  # the robot's bearing from the arc's centre
+    goal = angle + ARC_PURSUIT_M * k  # on along the arc (the turn's own sense)
+    gx, gy = cx + abs(radius) * math.cos(goal), cy + abs(radius) * math.sin(goal)
+    alpha = wrap_angle(math.atan2(gy - odo.y, gx - odo.x) - odo.theta)
+    return max(-2.0 * MAX_CURVATURE, min(2.0 * MAX_CURVATURE, 2.0 * math.sin(alpha) / ARC_PURSUIT_M))
 
 
 class Halt(MissionBehaviour):
@@ -250,7 +239,7 @@ class FollowLine(MissionBehaviour):
                 return Status.FAILURE
             speed, odo = self.cfg.lost_line.speed, self.hal.odometry()
             bend = state.lost_bend if odo is not None else None
-            self._command(speed, 0.0 if bend is None or odo is None else speed * bend.steer(odo))
+            self._command(speed, 0.0 if bend is None or odo is None else speed * steer_onto(bend, odo))
             self.feedback_message = "line lost: straight ahead" if bend is None else "line lost: on along the bend"
             return Status.RUNNING
         if self._lost_since is not None:

@@ -35,7 +35,8 @@ import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
 from behaviours.config import LineSearch
-from behaviours.motion import TapeArc, wrap_angle
+from behaviours.motion import steer_onto, wrap_angle
+from behaviours.state import TapeArc
 
 Status = py_trees.common.Status
 
@@ -243,7 +244,7 @@ class SearchLine(MissionBehaviour):
                     if goal > ALONG_M:
                         state.search_moved = True  # it may pass a patch unread, or back onto the last one
                     if kind == "ahead" and self._repeats and self._bend is not None:  # a gap in a corner:
-                        steer = self.cfg.speed * self._bend.steer(odo)  # on along the arc the tape bent along
+                        steer = self.cfg.speed * steer_onto(self._bend, odo)  # on along the arc the tape bent along
                     else:
                         steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
                     self.hal.command(self.cfg.speed if kind == "ahead" else -self.cfg.speed, steer)

@@ -7,7 +7,7 @@ py_trees' process-global blackboard: two runs (or two tests) never share state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -17,9 +17,6 @@ from localization.odometry import Odometer
 from perception.colour import NOTHING
 from perception.fit import CalibrationFit
 from perception.line import LineObservation
-
-if TYPE_CHECKING:  # only a type: motion.py imports this module
-    from behaviours.motion import TapeArc
 
 
 @dataclass(frozen=True)
@@ -82,6 +79,18 @@ class PatchUpdate:
     probability: float
     belief: np.ndarray
     true_office: int | None
+
+
+@dataclass(frozen=True)
+class TapeArc:
+    """Where the tape ran on into a gap, in the odometry frame: from (x, y), heading ``direction``,
+    bending at ``curvature`` (1/m, left positive). behaviours/motion.py reads it off the trail and
+    steers along it (``steer_onto``)."""
+
+    x: float
+    y: float
+    direction: float
+    curvature: float
 
 
 @dataclass(frozen=True)
