@@ -44,12 +44,6 @@ class LineSearch(Strict):
         0.5, description="Last, drive this far straight on from where the line was last seen (a longer gap); "
         "where the tape bent (lost_line.follow_bend), along its arc."
     )
-    retreat_m: NonNegative = Field(
-        0.6, description="If that finds nothing, reverse this much farther than where the sweep was (along the "
-        "heading the search began with, on odometry: back along the way the robot came) and sweep again. A slip or "
-        "a shove the encoders did not see leaves the robot off the tape at the place the line was last seen, "
-        "where the first sweep cannot reach it; 0: no second sweep."
-    )
 
 
 class LostLine(Strict):

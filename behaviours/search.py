@@ -15,10 +15,7 @@ or, where the tape was bending when the line was first lost there, along the arc
 place is driving along the loop: a patch seen on the way is read (a gap may reach from one
 patch to the next, hiding all the tape between them). If that finds nothing either, or the
 line is lost there a third time, the robot stops and the mission fails rather than wander off
-or shuttle for ever. Before that, as a last resort, the first search at a place reverses farther back
-along the way the robot came (undoing its drive on) and sweeps again: a slip or a shove the encoders
-did not see leaves the robot beside the tape where the line was last seen, out of the sweep's reach.
-A search cut short by another branch (a patch read on the way) is not a
+or shuttle for ever. A search cut short by another branch (a patch read on the way) is not a
 loss of its own: with the line still unseen, the next search goes on with the legs it had left.
 
 A search that drives along the loop (backing up, driving on) may pass a patch it does not
@@ -118,7 +115,6 @@ class SearchLine(MissionBehaviour):
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
-        self._far: list[tuple[str, float]] = []  # the last resort, once the legs are done (_far_legs)
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
@@ -156,11 +152,10 @@ class SearchLine(MissionBehaviour):
             self._legs = self._near_legs(odo.x, odo.y, odo.theta)
             if from_crossing:  # off a patch beside the tape, or on one the colours no longer show: on
                 self._legs.append(("ahead", self.cfg.ahead_m))
-            self._far = self._far_legs(self._legs)
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it,
             # along the line as it was followed before this place's first search, not the way the sweep
             # that found it left the robot pointing (a wide tape is "found" well before the robot is along it)
-            self._legs, self._far = [("ahead", self.cfg.ahead_m)], []
+            self._legs = [("ahead", self.cfg.ahead_m)]
             if self._along is not None:
                 self._heading = self._along
         state.searching = self._legs[0][0] != "ahead"
@@ -187,23 +182,6 @@ class SearchLine(MissionBehaviour):
         return [("back", max(0.0, min(back, self.cfg.back_up_m))), ("turn", side * sweep), ("turn", -side * sweep),
                 ("turn", 0.0)]
 
-    def _far_legs(self, legs: list[tuple[str, float]]) -> list[tuple[str, float]]:
-        """Farther back along the way the robot came, then the same sweep: the last resort.
-
-        A slip or a shove the encoders did not see (or a turn too sharp) leaves the robot beside
-        the tape, heading away from it, with odometry none the wiser: where the line was last seen
-        is where the robot already is, and a sweep in place there cannot reach the tape. It was
-        left behind, so reversing along the heading the search began with (the way the robot came,
-        the slip being over before the line was lost) closes on it; the sweep then crosses it.
-        The drive on past the place (``legs``' ahead leg) is undone first. Tape seen while
-        reversing is being crossed at the angle the robot left it by (following the line from
-        there loses it again at once): the reverse ends there and the sweep turns onto it."""
-        if self.cfg.retreat_m <= 0.0:
-            return []
-        ahead = sum(goal for kind, goal in legs if kind == "ahead")
-        turns = [leg for leg in legs if leg[0] == "turn"]
-        return [("retreat", ahead + self.cfg.retreat_m), *turns]
-
     def _start_leg(self, x: float, y: float, heading: float | None = None) -> None:
         self._origin = (x, y)
         if heading is not None:
@@ -216,10 +194,6 @@ class SearchLine(MissionBehaviour):
         odo = self.hal.odometry()
         assert odo is not None
         offset = self._line_offset()
-        if offset is not None and self._legs and self._legs[0][0] == "retreat":  # crossing it: sweep onto it
-            self._legs.pop(0)
-            self._start_leg(odo.x, odo.y)
-            offset = None
         if offset is not None and abs(offset) <= CENTRED:
             self._found_at = (odo.x, odo.y, self.hal.now())
             state.event(self.hal.now(), "search_done", found=True)
@@ -232,14 +206,12 @@ class SearchLine(MissionBehaviour):
         if self._creeping:  # out of view again: the legs go on from here
             self._creeping = False
             self._start_leg(odo.x, odo.y)
-        while self._legs or self._far:
-            if not self._legs:  # the last resort (not in search_started's legs: what the search set out to do)
-                self._legs, self._far = self._far, []
+        while self._legs:
             kind, goal = self._legs[0]
             # driving on past the place is driving along the loop, as line following does: a patch seen on
             # the way is the next one, to be read (the module docstring)
             state.searching = kind != "ahead"
-            if kind in ("back", "retreat", "ahead"):
+            if kind in ("back", "ahead"):
                 if math.dist(self._origin, (odo.x, odo.y)) < goal:
                     if goal > ALONG_M:
                         state.search_moved = True  # it may pass a patch unread, or back onto the last one
@@ -247,7 +219,7 @@ class SearchLine(MissionBehaviour):
                         steer = self.cfg.speed * steer_onto(self._bend, odo)  # on along the arc the tape bent along
                     else:
                         steer = max(-0.5, min(0.5, 2.0 * wrap_angle(self._heading - odo.theta)))
-                    self.hal.command(self.cfg.speed if kind == "ahead" else -self.cfg.speed, steer)
+                    self.hal.command(-self.cfg.speed if kind == "back" else self.cfg.speed, steer)
                     return Status.RUNNING
             else:
                 error = wrap_angle(self._heading + goal - odo.theta)
@@ -259,8 +231,7 @@ class SearchLine(MissionBehaviour):
             self._start_leg(odo.x, odo.y)
         if self._repeats:
             return self._fail(f"line lost at the same place again and not found {self.cfg.ahead_m:g} m further on")
-        farther = f", then {self.cfg.retreat_m:g} m farther back" if self.cfg.retreat_m > 0.0 else ""
-        return self._fail(f"line lost and not found: backed up to where it was last seen{farther} and swept "
+        return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
                           f"{self.cfg.sweep_deg:g} deg each way")
 
     def _line_offset(self) -> float | None:
