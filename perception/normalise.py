@@ -104,7 +104,15 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
         keep = np.ones(len(pixels), dtype=bool)
     if np.count_nonzero(keep) < MIN_TAPE_SHARE * len(pixels):
         return None
-    return np.median(pixels[keep], axis=0)
+    return column_median(pixels[keep]) if image.dtype == np.uint8 else np.median(pixels[keep], axis=0)
+
+
+def column_median(pixels: np.ndarray) -> np.ndarray:
+    """``np.median(pixels, axis=0)`` of a non-empty (N, 3) float64 array of uint8 values, bit for bit, in
+    a fifth of the time: the middle value, or the mean of the middle two, of each sorted column."""
+    ordered = np.sort(pixels, axis=0)
+    half = len(ordered) // 2
+    return ordered[half].copy() if len(ordered) % 2 else (ordered[half - 1] + ordered[half]) / 2.0
 
 
 #: Tape pixels: chromaticity (R/G, B/G) within this of the tracked tape's or floor's, or of any
@@ -149,7 +157,26 @@ def read_floor_like(image: np.ndarray, reading: ColourReading, floor: np.ndarray
     count = int(np.count_nonzero(mask))
     if count < MIN_FLOOR_SHARE * mask.size:
         return None
-    return band[mask].mean(axis=0).astype(np.float64)
+    if image.dtype != np.uint8:
+        return band[mask].mean(axis=0).astype(np.float64)
+    return masked_mean(band, mask, count)
+
+
+#: Below this many pixels a float32 sum of uint8 values is exact, whatever the order of the additions.
+_EXACT_FLOAT32_PIXELS = (1 << 24) // 255
+
+
+def masked_mean(band: np.ndarray, mask: np.ndarray, count: int) -> np.ndarray:
+    """(3,) float64: ``band[mask].mean(axis=0)`` of a float32 band holding uint8 values, bit for bit.
+
+    numpy adds the selected rows one after another in float32; every partial sum is an integer
+    below 2**24, so exact, and any order gives the same sum: here one matrix product (about 15x
+    faster than the gather and the strided mean), then numpy's own division by the count.
+    """
+    if count == 0 or count >= _EXACT_FLOAT32_PIXELS:
+        return band[mask].mean(axis=0).astype(np.float64)
+    sums = mask.reshape(1, -1).astype(np.float32) @ band.reshape(-1, 3)
+    return np.true_divide(sums[0], np.intp(count), out=np.empty(3, np.float32), casting="unsafe").astype(np.float64)
 
 
 class Background:

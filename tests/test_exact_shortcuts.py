@@ -1,0 +1,51 @@
+"""Faster forms of numpy reductions in perception must give the same bits as the plain forms they
+stand in for: the simulator's runs (and a replay of a robot's log) depend on every last digit."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from perception.normalise import _EXACT_FLOAT32_PIXELS, column_median, masked_mean
+
+
+def test_masked_mean_is_numpys_float32_mean_bit_for_bit() -> None:
+    """read_floor_like's mean of the floor-like pixels: float32 band of uint8 values, any mask."""
+    rng = np.random.default_rng(11)
+    rounded_differs = 0
+    for trial in range(400):
+        h, w = [(12, 320), (1, 1), (3, 17), (12, 641), (12, 4)][trial % 5]
+        u8 = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        if trial % 2:  # a floor: a narrow range of values, where a float32 running sum would round
+            u8 = np.clip(rng.integers(180, 256, 3) + rng.integers(-6, 7, (h, w, 3)), 0, 255).astype(np.uint8)
+        band = u8.astype(np.float32)
+        mask = rng.random((h, w)) < rng.uniform(0.01, 1.0)
+        count = int(np.count_nonzero(mask))
+        if count == 0:
+            continue
+        expected = band[mask].mean(axis=0).astype(np.float64)
+        got = masked_mean(band, mask, count)
+        assert got.dtype == np.float64 and np.array_equal(got, expected), (trial, got, expected)
+        sums = u8[mask].sum(axis=0)
+        rounded_differs += any(float(np.float32(s / count)) != s / count for s in sums)
+    assert rounded_differs > 0  # the data tells a float32 mean from a float64 one
+
+
+def test_masked_mean_keeps_numpys_own_path_where_float32_sums_would_round() -> None:
+    band = np.full((1, _EXACT_FLOAT32_PIXELS + 10, 3), 255.0, np.float32)
+    band[0, ::3] = 254.0
+    mask = np.ones(band.shape[:2], bool)
+    count = int(mask.sum())
+    assert np.array_equal(masked_mean(band, mask, count), band[mask].mean(axis=0).astype(np.float64))
+
+
+def test_column_median_is_numpys_median_bit_for_bit() -> None:
+    """read_line_colour's median of the tape's pixels (odd and even counts, ties, one pixel)."""
+    rng = np.random.default_rng(12)
+    for trial in range(600):
+        n = [1, 2, 3, 150, 151, int(rng.integers(1, 900))][trial % 6]
+        pixels = rng.integers(0, 256, (n, 3)).astype(np.float64)
+        if trial % 3 == 0:  # tape: few distinct values, many ties
+            pixels = np.clip(40 + rng.integers(-3, 4, (n, 3)), 0, 255).astype(np.float64)
+        expected = np.median(pixels, axis=0)
+        got = column_median(pixels)
+        assert got.dtype == expected.dtype and got.shape == expected.shape and np.array_equal(got, expected)
