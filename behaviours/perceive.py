@@ -13,7 +13,7 @@ from perception.calibrated import CalibratedClassifier
 from perception.classifiers import make_classifier
 from perception.colour import NOTHING, read_colour
 from perception.config import ColourReading, LineDetector
-from perception.frame_health import garbled_rows, same_image, signature
+from perception.frame_health import garbled_rows, same_signature, signature
 from perception.line import detect_line
 from perception.normalise import Background
 from perception.patches import PatchDetector, PatchReading
@@ -151,10 +151,11 @@ class Perceive(MissionBehaviour):
         if checks.reject_corrupted_frames and garbled_rows(frame.image) > 0.0:
             reason = "corrupted"
         elif checks.reject_frozen_frames:
-            if same_image(frame.image, self._signature):
+            sample = signature(frame.image)
+            if same_signature(sample, self._signature):
                 self._repeats += 1
             else:
-                self._signature, self._repeats = signature(frame.image), 0
+                self._signature, self._repeats = sample, 0
             if self._repeats >= FROZEN_REPEATS:
                 reason = "frozen"
         if reason != self._rejecting:

@@ -13,6 +13,7 @@ Pure functions over RGB ``uint8`` (H, W, 3) arrays; no I/O.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 SAMPLE_STEP = 8  # every 8th row and column for the frozen test
@@ -27,19 +28,30 @@ def signature(image: np.ndarray) -> np.ndarray:
 
 def same_image(image: np.ndarray, previous: np.ndarray | None) -> bool:
     """Whether ``image`` repeats the frame whose :func:`signature` is ``previous``."""
-    if previous is None:
-        return False
-    sample = image[::SAMPLE_STEP, ::SAMPLE_STEP]
-    return sample.shape == previous.shape and bool(np.array_equal(sample, previous))
+    return same_signature(image[::SAMPLE_STEP, ::SAMPLE_STEP], previous)
+
+
+def same_signature(sample: np.ndarray, previous: np.ndarray | None) -> bool:
+    """Whether two :func:`signature` samples are the same (a caller that keeps the new frame's sample
+    as the next signature takes it once: the sparse gather costs as much as the comparison)."""
+    return previous is not None and sample.shape == previous.shape and bool(np.array_equal(sample, previous))
 
 
 def garbled_rows(image: np.ndarray) -> float:
-    """Share of sampled rows (every 16th, green channel) that look like random bytes, not a floor."""
+    """Share of sampled rows (every 16th, green channel) that look like random bytes, not a floor.
+
+    A row's roughness is the mean absolute difference of pixels two columns apart, compared as its
+    exact integer sum against GARBLED_DIFF times their count (uint8 frames; the same verdicts as
+    the mean, about half the time).
+    """
     rows = image[::GARBLED_ROW_STEP, :, 1]
-    a = rows[:, :-2:2].astype(np.int16)
-    b = rows[:, 2::2].astype(np.int16)
+    a, b = rows[:, :-2:2], rows[:, 2::2]
     n = min(a.shape[1], b.shape[1])
     if n == 0:
         return 0.0
-    roughness = np.abs(a[:, :n] - b[:, :n]).mean(axis=1)
-    return float(np.mean(roughness > GARBLED_DIFF))
+    if image.dtype != np.uint8:
+        roughness = np.abs(a[:, :n].astype(np.int16) - b[:, :n].astype(np.int16)).mean(axis=1)
+        return float(np.mean(roughness > GARBLED_DIFF))
+    diff = cv2.absdiff(np.ascontiguousarray(a[:, :n]), np.ascontiguousarray(b[:, :n]))
+    sums = cv2.reduce(diff, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    return np.count_nonzero(sums > GARBLED_DIFF * n) / sums.size

@@ -25,6 +25,7 @@ little state (each strip's floor share, whether a patch was entered).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,7 @@ END_SHARE = 0.25
 LEVEL_FRAMES = 4
 #: Grey weights (Rec. 601).
 LUMA = np.array([0.299, 0.587, 0.114])
+_LUMA32 = LUMA.astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -139,16 +141,18 @@ def tape_dips(grey: np.ndarray, max_width: int) -> np.ndarray:
     return np.minimum(left, right) - grey
 
 
-_RAMPS: dict[int, np.ndarray] = {}
+_RAMPS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _ramp(n: int) -> np.ndarray:
-    """``np.linspace(0, 1, n)[:, None]``, made once per length."""
-    t = _RAMPS.get(n)
-    if t is None:
-        t = _RAMPS[n] = np.linspace(0.0, 1.0, n)[:, None]
-        t.flags.writeable = False
-    return t
+def _ramp(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``t = np.linspace(0, 1, n)[:, None]`` and ``1 - t``, made once per length."""
+    ramp = _RAMPS.get(n)
+    if ramp is None:
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        ramp = _RAMPS[n] = (t, 1 - t)
+        for a in ramp:
+            a.flags.writeable = False
+    return ramp
 
 
 def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: np.ndarray | None) -> StripView:
@@ -159,9 +163,9 @@ def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: 
     """
     prof = strip_profiles(image)
     s, w, _ = prof.shape
-    grey = cv2.blur(np.ascontiguousarray(prof @ LUMA.astype(np.float32)), (3, 1))
+    grey = cv2.blur(np.ascontiguousarray(prof @ _LUMA32), (3, 1))
     dips = tape_dips(grey, int(MAX_TAPE_WIDTH * w))
-    known = bool(np.all(np.isfinite(floor)) and np.all(np.isfinite(tape)))
+    known = all(math.isfinite(v) for v in (*floor.tolist(), *tape.tolist()))
     contrast = DEFAULT_TAPE_CONTRAST
     if known:
         fg, tg = float(floor @ LUMA), float(tape @ LUMA)
@@ -180,8 +184,8 @@ def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: 
         if a > 0 or b < w - 1:  # some columns are left outside the tape
             if bridged is prof:
                 bridged = prof.copy()
-            t = _ramp(b - a + 1)
-            bridged[i, a:b + 1] = (1 - t) * prof[i, a] + t * prof[i, b]
+            t, one_minus_t = _ramp(b - a + 1)
+            bridged[i, a:b + 1] = one_minus_t * prof[i, a] + t * prof[i, b]
     # each strip's mean over its columns, added column after column as prof[i].mean(axis=0) does
     means = np.ascontiguousarray(bridged.transpose(1, 0, 2)).mean(axis=0).astype(np.float64)
     departure = np.full(s, np.nan)
@@ -202,9 +206,24 @@ class PatchDetector:
         self.level: float | None = None  # on a patch: the band's departure on it (floor-tape contrast units)
         self._levels: list[float] = []  # the band's departure on the first frames all on the patch
         self.last: PatchReading | None = None
+        self._bands: dict[tuple[int, tuple[float, float]], tuple[np.ndarray, int, slice]] = {}
 
     def band_strips(self, strips: int = STRIPS) -> np.ndarray:
         """(S,) bool: the strips whose middle lies in the colour band."""
+        return self._band(strips)[0]
+
+    def _band(self, strips: int) -> tuple[np.ndarray, int, slice]:
+        """The band's strips, how many, and the strips from one above it to one below (made once per size)."""
+        key = (strips, tuple(self.band.rows))
+        made = self._bands.get(key)
+        if made is None:
+            inside = self._band_strips(strips)
+            inside.flags.writeable = False
+            where = np.flatnonzero(inside)
+            made = self._bands[key] = (inside, int(where.size), slice(max(0, int(where[0]) - 1), int(where[-1]) + 2))
+        return made
+
+    def _band_strips(self, strips: int) -> np.ndarray:
         centres = (np.arange(strips) + 0.5) / strips
         top, bottom = sorted(self.band.rows)
         inside = (centres >= top) & (centres < bottom)
@@ -217,10 +236,10 @@ class PatchDetector:
         tape = np.asarray(self.background.line, dtype=np.float64)
         view = view_strips(image, floor, tape, self.shares)
         like = plain = view.patch_like
-        band = self.band_strips(len(like))
+        band, in_band, around_band = self._band(len(like))
         if self.active and self.level is not None:
             like = like & (view.departure >= END_SHARE * self.level)  # far less than the patch: off it
-        share = float(like[band].mean())
+        share = int(np.count_nonzero(like & band)) / in_band  # like[band].mean(), the same float
         step = bool((view.departure >= DEPART).all() and view.tape.all())
         if share < BAND_SHARE:
             self.active = False
@@ -231,8 +250,7 @@ class PatchDetector:
         elif plain.all() and len(self._levels) < LEVEL_FRAMES:  # the whole view on the patch
             self._levels.append(float(np.median(view.departure[band])))
         self.level = min(self._levels) if len(self._levels) == LEVEL_FRAMES else None
-        inside = np.flatnonzero(band)
-        around = like[max(0, int(inside[0]) - 1):int(inside[-1]) + 2]
+        around = like[around_band]
         self.last = PatchReading(self.active, share, bool(like.any()), step, view,
                                  covered=self.active and bool(around.all()))
         return self.last

@@ -5,6 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from perception.frame_health import (
+    GARBLED_DIFF,
+    GARBLED_ROW_STEP,
+    garbled_rows,
+    same_image,
+    same_signature,
+    signature,
+)
 from perception.normalise import _EXACT_FLOAT32_PIXELS, column_median, masked_mean
 
 
@@ -49,3 +57,40 @@ def test_column_median_is_numpys_median_bit_for_bit() -> None:
         expected = np.median(pixels, axis=0)
         got = column_median(pixels)
         assert got.dtype == expected.dtype and got.shape == expected.shape and np.array_equal(got, expected)
+
+
+def _garbled_by_mean(image: np.ndarray) -> float:
+    """frame_health.garbled_rows as first written: each sampled row's mean absolute difference."""
+    rows = image[::GARBLED_ROW_STEP, :, 1]
+    a, b = rows[:, :-2:2].astype(np.int16), rows[:, 2::2].astype(np.int16)
+    n = min(a.shape[1], b.shape[1])
+    if n == 0:
+        return 0.0
+    return float(np.mean(np.abs(a[:, :n] - b[:, :n]).mean(axis=1) > GARBLED_DIFF))
+
+
+def test_garbled_rows_by_integer_sums_gives_the_means_verdicts() -> None:
+    """Torn rows of random bytes among floor rows, any size, and rows exactly at the threshold."""
+    rng = np.random.default_rng(13)
+    for trial in range(700):
+        h, w = [(480, 640), (7, 5), (33, 3), (16, 2), (100, 641), (1, 1), (20, 4)][trial % 7]
+        image = np.clip(128 + rng.integers(-40, 41, (h, w, 3)), 0, 255).astype(np.uint8)
+        torn = rng.random(h) < 0.3
+        image[torn] = rng.integers(0, 256, (int(torn.sum()), w, 3), dtype=np.uint8)
+        assert garbled_rows(image) == _garbled_by_mean(image)
+    edge = np.zeros((32, 640, 3), np.uint8)
+    edge[:, 0::4, 1], edge[:, 2::4, 1] = 100, 100 + int(GARBLED_DIFF)  # every difference exactly at the threshold
+    assert garbled_rows(edge) == _garbled_by_mean(edge) == 0.0
+    edge[16, 2, 1] += 1  # one grey level more in one sampled row: that row is garbled
+    assert garbled_rows(edge) == _garbled_by_mean(edge) == 0.5
+
+
+def test_a_frozen_frame_is_told_by_its_kept_sample() -> None:
+    rng = np.random.default_rng(14)
+    frame = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    kept = signature(frame)
+    assert same_signature(signature(frame.copy()), kept) and same_image(frame, kept)
+    other = frame.copy()
+    other[8, 8, 0] ^= 1  # one sampled byte
+    assert not same_signature(signature(other), kept) and not same_image(other, kept)
+    assert not same_signature(kept, None) and not same_signature(signature(frame[:240]), kept)
