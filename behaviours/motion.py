@@ -198,6 +198,7 @@ class FollowLine(MissionBehaviour):
         self._last_time: float | None = None
         self._lost_since: float | None = None
         self.trail = TapeTrail()  # where the tape was seen since this leaf last took over (a crossing reads it)
+        self._floor_points: dict[tuple[float, float], tuple[float, float]] = {}
 
     def initialise(self) -> None:
         self._integral = 0.0  # accumulators never carry over from before a patch
@@ -304,8 +305,18 @@ class FollowLine(MissionBehaviour):
         rows = band_rows(height, band)
         scale = self.camera.width / width
         v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
-        ahead, left = self.camera.floor_point(position_px * scale, v)
+        ahead, left = self._floor_point(position_px * scale, v)
         return None if ahead != ahead or left != left else (ahead, left)
+
+    def _floor_point(self, u: float, v: float) -> tuple[float, float]:
+        """The camera's floor point of pixel (u, v), once per pixel: a tick asks for the line's point three
+        times (the trail, the error, the bend ahead), and each costs some 30 us of small numpy arrays."""
+        point = self._floor_points.get((u, v))
+        if point is None:
+            if len(self._floor_points) >= 8:
+                self._floor_points.clear()
+            point = self._floor_points[(u, v)] = self.camera.floor_point(u, v)
+        return point
 
     def _error(self, position_px: float, width: int, height: int) -> tuple[float, float]:
         """(line error, full-scale error): image columns from the set-point, or metres on the floor
@@ -315,7 +326,7 @@ class FollowLine(MissionBehaviour):
         rows = band_rows(height, self.band)
         scale = self.camera.width / width  # frames of another size than the model's: same field of view
         v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
-        _, left = self.camera.floor_point(position_px * scale, v)
+        _, left = self._floor_point(position_px * scale, v)
         if left != left:  # the band row is above the horizon: no floor point
             left = (self.camera.cx - position_px * scale) / self.camera.f * self.camera.z_m
         return left - self.cfg.setpoint_m, self.cfg.full_scale_m

@@ -163,6 +163,7 @@ class NearestClassifier:
         self._floor_ref = np.array(spec.floor, dtype=np.float64)
         self._line_ref = np.array(spec.line, dtype=np.float64)
         self._names = list(spec.classes)
+        self._candidates = [*self._names, NOTHING]  # the floor-to-line segment is the last candidate
         self._refs = np.array([ref.rgb for ref in spec.classes.values()], dtype=np.float64)
         self.floor_seen = self._floor_ref.copy()
         self.last: Classification | None = None
@@ -185,9 +186,10 @@ class NearestClassifier:
 
     def classify_detail(self, rgb: np.ndarray) -> Classification:
         x = np.asarray(rgb, dtype=np.float64) * self.gains()
-        dists = np.linalg.norm(self._refs - x, axis=1)
-        names = [*self._names, NOTHING]
-        dists = np.append(dists, _segment_distance(x, self._floor_ref, self._line_ref))
+        names = self._candidates
+        dists = np.empty(len(names))
+        dists[:-1] = np.linalg.norm(self._refs - x, axis=1)
+        dists[-1] = _segment_distance(x, self._floor_ref, self._line_ref)
         order = np.argsort(dists, kind="stable")
         best, second = float(dists[order[0]]), float(dists[order[1]])
         nearest = names[order[0]]

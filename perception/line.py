@@ -76,8 +76,9 @@ def chroma(band: np.ndarray) -> np.ndarray:
 
 def grey_percentile(grey: np.ndarray, mask: np.ndarray, percentile: float) -> int:
     """Percentile of uint8 ``grey`` over nonzero ``mask`` pixels (histogram, no sort)."""
-    hist = cv2.calcHist([grey], [0], mask, [256], [0, 256]).ravel()
-    return int(np.searchsorted(np.cumsum(hist), percentile / 100.0 * hist.sum()))
+    cumulative = np.cumsum(cv2.calcHist([grey], [0], mask, [256], [0, 256]).ravel())
+    # float32 counts: exact integers below 2**24, so the last cumulative count is hist.sum()
+    return int(np.searchsorted(cumulative, percentile / 100.0 * cumulative[-1]))
 
 
 def smooth(profile: np.ndarray, width: int) -> np.ndarray:
@@ -89,14 +90,26 @@ def smooth(profile: np.ndarray, width: int) -> np.ndarray:
     profile = np.asarray(profile, dtype=np.float64)
     if width <= 1:
         return profile.copy()
-    if width % 2:
-        kernel = np.ones(width)
-    else:
-        kernel = np.ones(width + 1)
-        kernel[0] = kernel[-1] = 0.5
-    total = np.convolve(profile, kernel, mode="same")
-    norm = np.convolve(np.ones_like(profile), kernel, mode="same")
-    return total / norm
+    kernel, norm = _smoothing(profile.size, width)
+    return np.convolve(profile, kernel, mode="same") / norm
+
+
+_SMOOTHING: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _smoothing(size: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`smooth`'s kernel and the per-column weight it adds up to, made once per profile size and width."""
+    made = _SMOOTHING.get((size, width))
+    if made is None:
+        if width % 2:
+            kernel = np.ones(width)
+        else:
+            kernel = np.ones(width + 1)
+            kernel[0] = kernel[-1] = 0.5
+        made = _SMOOTHING[(size, width)] = (kernel, np.convolve(np.ones(size), kernel, mode="same"))
+        for a in made:
+            a.flags.writeable = False
+    return made
 
 
 def _region(profile: np.ndarray, peak: int, level: float) -> tuple[int, int]:

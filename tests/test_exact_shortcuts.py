@@ -3,8 +3,16 @@ stand in for: the simulator's runs (and a replay of a robot's log) depend on eve
 
 from __future__ import annotations
 
+from pathlib import Path
+from types import SimpleNamespace
+
+import cv2
 import numpy as np
 
+from behaviours.motion import FollowLine
+from missions.loader import load_mission
+from perception.colour import NearestClassifier, _segment_distance
+from perception.config import NearestColours
 from perception.frame_health import (
     GARBLED_DIFF,
     GARBLED_ROW_STEP,
@@ -13,6 +21,7 @@ from perception.frame_health import (
     same_signature,
     signature,
 )
+from perception.line import grey_percentile, smooth
 from perception.normalise import _EXACT_FLOAT32_PIXELS, column_median, masked_mean
 
 
@@ -94,3 +103,60 @@ def test_a_frozen_frame_is_told_by_its_kept_sample() -> None:
     other[8, 8, 0] ^= 1  # one sampled byte
     assert not same_signature(signature(other), kept) and not same_image(other, kept)
     assert not same_signature(kept, None) and not same_signature(signature(frame[:240]), kept)
+
+
+def test_smoothing_with_made_once_kernels_is_the_convolution_bit_for_bit() -> None:
+    rng = np.random.default_rng(15)
+    for trial in range(300):
+        size, width = int(rng.integers(1, 700)), int(rng.integers(2, 40))
+        profile = rng.uniform(0.0, 80.0, size)
+        kernel = np.ones(width) if width % 2 else np.r_[0.5, np.ones(width - 1), 0.5]
+        expected = np.convolve(profile, kernel, mode="same") / np.convolve(np.ones(size), kernel, mode="same")
+        assert np.array_equal(smooth(profile, width), expected)
+        assert np.array_equal(smooth(profile, width), expected)  # the second time from the kept kernel
+
+
+def test_grey_percentile_from_the_cumulative_count_alone() -> None:
+    rng = np.random.default_rng(16)
+    for trial in range(1000):
+        h, w = [(24, 640), (3, 5), (144, 640), (1, 1)][trial % 4]
+        grey = rng.integers(0, 256, (h, w), dtype=np.uint8)
+        if trial % 3 == 0:  # a floor: every pixel within a few levels, percentiles on histogram steps
+            grey = np.clip(180 + rng.integers(-3, 4, (h, w)), 0, 255).astype(np.uint8)
+        mask = (rng.random((h, w)) < rng.uniform(0.0, 1.0)).astype(np.uint8) if trial % 2 else None
+        hist = cv2.calcHist([grey], [0], mask, [256], [0, 256]).ravel()
+        for percentile in (50.0, 75.0, 90.0, float(rng.uniform(0.0, 100.0))):
+            expected = int(np.searchsorted(np.cumsum(hist), percentile / 100.0 * hist.sum()))
+            assert grey_percentile(grey, mask, percentile) == expected
+
+
+def test_nearest_classifier_distances_are_the_appended_forms() -> None:
+    spec = NearestColours(method="nearest", floor=(200, 190, 180), line=(40, 40, 45),
+                          classes={"blue": {"rgb": (40, 70, 200)}, "green": {"rgb": (60, 170, 80)},
+                                   "yellow": {"rgb": (220, 200, 60)}})
+    classifier = NearestClassifier(spec)
+    rng = np.random.default_rng(17)
+    refs = np.array([c.rgb for c in spec.classes.values()], dtype=np.float64)
+    for trial in range(300):
+        classifier.floor_seen = rng.uniform(120.0, 255.0, 3)
+        rgb = rng.uniform(0.0, 255.0, 3)
+        got = classifier.classify_detail(rgb)
+        x = rgb * classifier.gains()
+        dists = np.append(np.linalg.norm(refs - x, axis=1),
+                          _segment_distance(x, np.array(spec.floor, float), np.array(spec.line, float)))
+        order = np.argsort(dists, kind="stable")
+        assert (got.distance, got.second_distance) == (float(dists[order[0]]), float(dists[order[1]]))
+        assert got.nearest == [*spec.classes, "nothing"][order[0]]
+
+
+def test_follow_line_asks_the_camera_once_per_pixel_and_keeps_few() -> None:
+    spec = load_mission(Path(__file__).resolve().parents[1] / "missions" / "lab.yaml").spec
+    follow = FollowLine("Follow line", spec.line_following, line=spec.perception.line)
+    calls = []
+    real = follow.camera.floor_point
+    follow.camera = SimpleNamespace(floor_point=lambda u, v: calls.append((u, v)) or real(u, v))
+    first = follow._floor_point(310.5, 430.0)
+    assert follow._floor_point(310.5, 430.0) == first == real(310.5, 430.0) and len(calls) == 1
+    for u in range(20):
+        assert follow._floor_point(float(u), 400.0) == real(float(u), 400.0)
+    assert len(follow._floor_points) <= 8
