@@ -15,6 +15,8 @@ Pure functions and a small stateful tracker over numpy arrays; no I/O.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from perception.colour import read_floor
@@ -97,9 +99,9 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
     if c1 <= c0:
         return None
     pixels = band[:, c0:c1:SAMPLE_STEP].reshape(-1, 3).astype(np.float64)
-    if np.all(np.isfinite(floor)) and np.all(np.isfinite(tape)):
+    if all(math.isfinite(v) for v in (*floor, *tape)):
         y = normalise(pixels, floor, tape)
-        keep = (_chroma_off(pixels, tape, floor) <= TAPE_CHROMA_TOLERANCE) & (y.mean(axis=1) < 0.5)
+        keep = (_chroma_off(pixels, tape, floor) <= TAPE_CHROMA_TOLERANCE) & (np.add.reduce(y, axis=1) / 3 < 0.5)
     else:
         keep = np.ones(len(pixels), dtype=bool)
     if np.count_nonzero(keep) < MIN_TAPE_SHARE * len(pixels):
@@ -124,16 +126,29 @@ TAPE_CHROMA_TOLERANCE = 0.07
 
 
 def _chroma_off(pixels: np.ndarray, tape: np.ndarray, floor: np.ndarray) -> np.ndarray:
-    """(N,) distance of each pixel's (R/G, B/G) from the segment between the tape's and the floor's."""
-    def ratios(rgb: np.ndarray) -> np.ndarray:
-        rgb = np.maximum(np.asarray(rgb, dtype=np.float64), 1.0)
-        return np.stack([rgb[..., 0] / rgb[..., 1], rgb[..., 2] / rgb[..., 1]], axis=-1)
+    """(N,) distance of each pixel's (R/G, B/G) from the segment between the tape's and the floor's.
 
-    p, a, b = ratios(pixels), ratios(tape), ratios(floor)
+    A few dozen pixels per frame: the arithmetic is that of the plain form (ratios of the channels
+    floored at 1, the projection clipped to the segment, the Euclidean norm), with fewer numpy calls.
+    """
+    lifted = np.maximum(pixels, 1.0)
+    p = lifted[:, ::2] / lifted[:, 1:2]  # (R/G, B/G)
+    a, b = _ratios(tape), _ratios(floor)
     ab = b - a
     denom = float(ab @ ab)
-    t = np.zeros(len(p)) if denom == 0.0 else np.clip((p - a) @ ab / denom, 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+    if denom == 0.0:
+        t = np.zeros(len(p))
+    else:
+        t = (p - a) @ ab / denom
+        np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)  # np.clip(t, 0, 1)
+    off = p - (a + t[:, None] * ab)
+    return np.sqrt(np.add.reduce(off * off, axis=1))  # np.linalg.norm(off, axis=1)
+
+
+def _ratios(rgb: np.ndarray) -> np.ndarray:
+    """(R/G, B/G) of one colour, each channel floored at 1."""
+    r, g, b = (max(float(v), 1.0) for v in rgb)
+    return np.array([r / g, b / g])
 
 
 def read_floor_like(image: np.ndarray, reading: ColourReading, floor: np.ndarray) -> np.ndarray | None:

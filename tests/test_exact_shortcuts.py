@@ -22,7 +22,12 @@ from perception.frame_health import (
     signature,
 )
 from perception.line import grey_percentile, smooth
-from perception.normalise import _EXACT_FLOAT32_PIXELS, column_median, masked_mean
+from perception.normalise import (
+    _EXACT_FLOAT32_PIXELS,
+    _chroma_off,
+    column_median,
+    masked_mean,
+)
 
 
 def test_masked_mean_is_numpys_float32_mean_bit_for_bit() -> None:
@@ -160,3 +165,28 @@ def test_follow_line_asks_the_camera_once_per_pixel_and_keeps_few() -> None:
     for u in range(20):
         assert follow._floor_point(float(u), 400.0) == real(float(u), 400.0)
     assert len(follow._floor_points) <= 8
+
+
+def _chroma_off_plain(pixels: np.ndarray, tape: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """normalise._chroma_off as first written."""
+    def ratios(rgb: np.ndarray) -> np.ndarray:
+        rgb = np.maximum(np.asarray(rgb, dtype=np.float64), 1.0)
+        return np.stack([rgb[..., 0] / rgb[..., 1], rgb[..., 2] / rgb[..., 1]], axis=-1)
+
+    p, a, b = ratios(pixels), ratios(tape), ratios(floor)
+    ab = b - a
+    denom = float(ab @ ab)
+    t = np.zeros(len(p)) if denom == 0.0 else np.clip((p - a) @ ab / denom, 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def test_tape_chromaticity_distance_is_the_plain_form_bit_for_bit() -> None:
+    rng = np.random.default_rng(18)
+    for trial in range(2000):
+        pixels = rng.integers(0, 256, (int(rng.integers(1, 200)), 3)).astype(np.float64)
+        tape, floor = rng.uniform(0.0, 120.0, 3), rng.uniform(100.0, 255.0, 3)
+        if trial % 7 == 0:
+            floor = tape.copy()  # no segment: the distance from the one point
+        if trial % 5 == 0:
+            tape, floor = np.round(tape), np.round(floor)
+        assert np.array_equal(_chroma_off(pixels, tape, floor), _chroma_off_plain(pixels, tape, floor))
