@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 
 from behaviours.motion import FollowLine
+from hal.sim.synthetic import straight_world
 from missions.loader import load_mission
 from perception.colour import NearestClassifier, _segment_distance
 from perception.config import NearestColours
@@ -190,3 +191,16 @@ def test_tape_chromaticity_distance_is_the_plain_form_bit_for_bit() -> None:
         if trial % 5 == 0:
             tape, floor = np.round(tape), np.round(floor)
         assert np.array_equal(_chroma_off(pixels, tape, floor), _chroma_off_plain(pixels, tape, floor))
+
+
+def test_the_tape_width_is_measured_once_per_world_and_palette() -> None:
+    from hal.sim import faults
+
+    world = straight_world(line=(30, 30, 30), floor=(200, 200, 200))
+    floor, line = np.array([200.0, 200, 200], np.float32), np.array([30.0, 30, 30], np.float32)
+    measured = faults._measure_tape_width(world, floor, line)
+    assert faults.tape_width_m(world, floor, line) == measured == faults.tape_width_m(world, floor, line)
+    wider = straight_world(line=(30, 30, 30), floor=(200, 200, 200))
+    wider.floor[np.abs(np.arange(wider.floor.shape[0]) - (wider.floor.shape[0] - 1) / 2) <= 10] = 30  # 42 mm
+    assert faults.tape_width_m(wider, floor, line) > 2 * measured  # another world: measured, not the kept one
+    assert faults.tape_width_m(world, floor, np.array([190.0, 190, 190], np.float32)) > 2 * measured  # another palette

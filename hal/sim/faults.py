@@ -69,8 +69,25 @@ def between(world: World, office: int, at: float) -> float:
     return a + at * float(np.mod(b - a, world.loop_length_m) or world.loop_length_m)
 
 
+#: The last few worlds' tape widths: a sweep's runs share a world, and measuring it is a pass over the
+#: whole floor image (0.17 s of a soak run's 2.7). Each entry holds its world, so its id is not reused.
+_TAPE_WIDTHS: dict[int, tuple[World, np.ndarray, bytes, float]] = {}
+
+
 def tape_width_m(world: World, floor_rgb: np.ndarray, line_rgb: np.ndarray) -> float:
     """The tape's width, from the floor image: tape area over the length of tape not under patches."""
+    key = np.asarray(floor_rgb, np.float32).tobytes() + np.asarray(line_rgb, np.float32).tobytes()
+    kept = _TAPE_WIDTHS.get(id(world))
+    if kept is not None and kept[0] is world and kept[1] is world.floor and kept[2] == key:
+        return kept[3]
+    width = _measure_tape_width(world, floor_rgb, line_rgb)
+    if len(_TAPE_WIDTHS) >= 4:
+        _TAPE_WIDTHS.clear()
+    _TAPE_WIDTHS[id(world)] = (world, world.floor, key, width)
+    return width
+
+
+def _measure_tape_width(world: World, floor_rgb: np.ndarray, line_rgb: np.ndarray) -> float:
     f = world.floor.astype(np.float32)
     tape = np.linalg.norm(f - line_rgb, axis=2) < np.linalg.norm(f - floor_rgb, axis=2)
     tape &= world.office_label < 0
