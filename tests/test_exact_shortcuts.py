@@ -203,4 +203,4 @@ def test_the_tape_width_is_measured_once_per_world_and_palette() -> None:
     wider = straight_world(line=(30, 30, 30), floor=(200, 200, 200))
     wider.floor[np.abs(np.arange(wider.floor.shape[0]) - (wider.floor.shape[0] - 1) / 2) <= 10] = 30  # 42 mm
     assert faults.tape_width_m(wider, floor, line) > 2 * measured  # another world: measured, not the kept one
-    assert faults.tape_width_m(world, floor, np.array([190.0, 190, 190], np.float32)) > 2 * measured  # another palette
+    assert faults.tape_width_m(world, line, floor) > 2 * measured  # another palette (floor and tape swapped)
