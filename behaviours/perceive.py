@@ -7,7 +7,7 @@ import py_trees
 
 from behaviours.base import MissionBehaviour
 from behaviours.config import Safety
-from behaviours.state import LineSighting, MissionState
+from behaviours.state import LineSighting
 from hal.base import Frame
 from perception.calibrated import CalibratedClassifier
 from perception.classifiers import make_classifier
@@ -28,9 +28,6 @@ OWN_TRACKING_RATE = 0.05
 #: same patch, read just off its model (a pale patch seen again after a delivery turn, exposure drift).
 #: A light step moves the reading by far more (x0.57: half the patch's whole brightness) and is left.
 SAME_PATCH_SHARE = 0.5
-#: Without the line in view, the line band counts as bare floor (the light may be followed on it) when at
-#: least this share of it is unsaturated (behaviours.motion's CrossPatch uses the same share).
-BARE_FLOOR_SHARE = 0.5
 
 
 class Perceive(MissionBehaviour):
@@ -110,7 +107,7 @@ class Perceive(MissionBehaviour):
         state.reading_rgb = rgb
         state.colour = colour
         state.colour_distance = detail.distance
-        if not seen.in_view and self._floor_in_view(state) and not state.tracker.on_patch:
+        if not seen.in_view and state.line.found and not state.tracker.on_patch:
             self.classifier.adapt(image, self.colour_cfg, self.line_cfg, state.line)  # follow the light
             if self._own_background is not None:
                 self._own_background.observe(image, self.colour_cfg, self.line_cfg, state.line)
@@ -136,18 +133,6 @@ class Perceive(MissionBehaviour):
             self._episode_rgb.add(rgb)
         self.feedback_message = f"line={state.line.position_px} colour={colour}"
         return py_trees.common.Status.SUCCESS
-
-    @staticmethod
-    def _floor_in_view(state: MissionState) -> bool:
-        """Whether this frame shows the floor to follow the light on: the tape in view, or, while the line
-        is lost (not in a delivery turn, not lifted), a line band of bare floor. A search that drives on
-        across a long gap in the tape takes many seconds; had the floor not been followed meanwhile, the
-        next patch would be read under the light of before the gap (soak line_gaps 16, 26, 32: yellow
-        read 28 RGB units from its colour under lab.yaml's light ramp, so never recognised)."""
-        line = state.line
-        if line.found:
-            return True
-        return state.pending is None and not state.lifted and line.floor_share >= BARE_FLOOR_SHARE
 
     def _patch_detector(self) -> tuple[PatchDetector, Background | None]:
         """The detector over the calibrated classifier's floor and tape, else over its own tracker."""
