@@ -107,6 +107,7 @@ class SearchLine(MissionBehaviour):
         super().__init__(name)
         self.cfg = cfg
         self._legs: list[tuple[str, float]] = []
+        self._planned: list[str] = []  # this search's legs as it started them (its failure says what it did)
         self._origin: tuple[float, float] = (0.0, 0.0)
         self._heading = 0.0
         self._found_at: tuple[float, float, float] | None = None  # odometry x, y and time the last search succeeded
@@ -160,7 +161,8 @@ class SearchLine(MissionBehaviour):
                 self._heading = self._along
         state.searching = self._legs[0][0] != "ahead"
         state.searched = True  # backing up, sweeping and creeping: the odometer's distance is off the loop's
-        state.event(self.hal.now(), "search_started", legs=[kind for kind, _ in self._legs], repeat=self._repeats)
+        self._planned = [kind for kind, _ in self._legs]
+        state.event(self.hal.now(), "search_started", legs=self._planned, repeat=self._repeats)
         self.feedback_message = "searching for the line"
 
     def _resumes(self, paused: tuple[float, float, float], x: float, y: float, now: float) -> bool:
@@ -231,8 +233,9 @@ class SearchLine(MissionBehaviour):
             self._start_leg(odo.x, odo.y)
         if self._repeats:
             return self._fail(f"line lost at the same place again and not found {self.cfg.ahead_m:g} m further on")
+        drove_on = f" and drove {self.cfg.ahead_m:g} m on" if "ahead" in self._planned else ""  # off a patch
         return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
-                          f"{self.cfg.sweep_deg:g} deg each way")
+                          f"{self.cfg.sweep_deg:g} deg each way{drove_on}")
 
     def _line_offset(self) -> float | None:
         """Where the tape is seen, -1 (right edge) .. 1 (left edge), or None when it is not in view

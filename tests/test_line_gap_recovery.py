@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from test_faults import assert_recovered, events
+from test_faults import assert_failed_cleanly, assert_recovered, events
 from test_faults import run_lab as run_lab_with
 
 from hal.sim.backend import SimBackend
@@ -39,3 +39,13 @@ def test_a_gap_from_one_patch_nearly_to_the_next_is_crossed_by_reading_the_next_
     result, hal = run_lab({"after_office": 0, "at": 0.482, "length_m": 0.35}, seed=42, targets=[2])
     assert_recovered(result, hal)  # every target, no false delivery, within limits, stopped
     assert any(data.get("legs", [None])[-1] == "ahead" for _, data in events(result, "search_started"))
+
+
+def test_a_search_that_drove_on_and_failed_says_so() -> None:
+    """Soak seed 26: 0.35 m missing just after office 4's patch. The crossing comes off the patch into the
+    gap; its search sweeps, then drives 0.5 m on, and fails (office 5, met on the way under lab.yaml's light
+    ramp, is not recognised: see the README's benchmark notes). The reason said only "backed up ... and
+    swept", as if the drive on had not been tried."""
+    result, hal = run_lab({"after_office": 4, "at": 0.496, "length_m": 0.349}, seed=26, targets=[4, 6, 8])
+    assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
+    assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
