@@ -198,7 +198,6 @@ class FollowLine(MissionBehaviour):
         self._last_time: float | None = None
         self._lost_since: float | None = None
         self.trail = TapeTrail()  # where the tape was seen since this leaf last took over (a crossing reads it)
-        self._floor_points: dict[tuple[float, float], tuple[float, float]] = {}
 
     def initialise(self) -> None:
         self._integral = 0.0  # accumulators never carry over from before a patch
@@ -247,10 +246,10 @@ class FollowLine(MissionBehaviour):
             state.event(now, "line_found", lost_s=now - self._lost_since)
             self._lost_since = None
         c = self.cfg.controller
-        width = state.frame.image.shape[1] if state.frame is not None else 640
-        self._record_tape(line.position_px, width, state.frame.image.shape[0] if state.frame is not None else 480,
-                          state.frame.stamp if state.frame is not None else now)
-        error, full_scale = self._error(line.position_px, width, state.frame.image.shape[0] if state.frame is not None else 480)
+        height, width = state.frame.image.shape[:2] if state.frame is not None else (480, 640)
+        near = self._floor(line.position_px, width, height, self.band)  # the trail, the error and the bend ahead
+        self._record_tape(near, state.frame.stamp if state.frame is not None else now)
+        error, full_scale = self._error(line.position_px, width, near)
         angular = c.kp * error
         if c.kind in ("pd", "pid") and self._last_error is not None and self._last_time is not None:
             dt = now - self._last_time
@@ -266,7 +265,7 @@ class FollowLine(MissionBehaviour):
         angular = max(-c.max_angular, min(c.max_angular, angular))
         speed = self.cfg.cruise_speed * max(0.2, 1.0 - self.cfg.slow_down * min(1.0, abs(error) / full_scale))
         if self._ahead_cfg is not None and state.frame is not None:
-            speed = min(speed, self._curve_speed(state.frame.image, line.position_px))
+            speed = min(speed, self._curve_speed(state.frame.image, near))
         if self.cfg.wheel_limit:  # the outer wheel turns at speed + |angular| x half the track: at most max_linear
             turn = min(abs(angular), self.hal.max_angular) / self.hal.max_angular
             speed = min(speed, self.hal.max_linear * (1.0 - turn))
@@ -274,14 +273,13 @@ class FollowLine(MissionBehaviour):
         self.feedback_message = f"error {error * 100:+.1f} cm" if self.cfg.error == "m" else f"error {error:+.1f} px"
         return Status.RUNNING
 
-    def _record_tape(self, position_px: float, width: int, height: int, stamp: float) -> None:
+    def _record_tape(self, near: tuple[float, float] | None, stamp: float) -> None:
         """The tape's floor point at the line band's middle row, in the odometry frame, into the trail."""
         odo = self.hal.odometry()
-        point = self._floor(position_px, width, height, self.band) if odo is not None else None
-        if odo is not None and point is not None:
-            self.trail.add(stamp, odo, *point)
+        if odo is not None and near is not None:
+            self.trail.add(stamp, odo, *near)
 
-    def _curve_speed(self, image: np.ndarray, near_px: float) -> float:
+    def _curve_speed(self, image: np.ndarray, near_pt: tuple[float, float] | None) -> float:
         """look_ahead: the speed for the bend of the tape between the line band and the look-ahead band
         (the angle of the floor chord between the two line points from the robot's heading); cruise_speed
         when the tape ahead is not seen (a patch ahead hides it) or bends less than start_deg."""
@@ -292,7 +290,6 @@ class FollowLine(MissionBehaviour):
         if not far.found or far.position_px is None:
             return self.cfg.cruise_speed
         h, w = image.shape[:2]
-        near_pt = self._floor(near_px, w, h, self.band)
         far_pt = self._floor(far.position_px, w, h, ahead.band)
         if near_pt is None or far_pt is None or far_pt[0] <= near_pt[0]:
             return self.cfg.cruise_speed
@@ -305,29 +302,18 @@ class FollowLine(MissionBehaviour):
         rows = band_rows(height, band)
         scale = self.camera.width / width
         v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
-        ahead, left = self._floor_point(position_px * scale, v)
+        ahead, left = self.camera.floor_point(position_px * scale, v)
         return None if ahead != ahead or left != left else (ahead, left)
 
-    def _floor_point(self, u: float, v: float) -> tuple[float, float]:
-        """The camera's floor point of pixel (u, v), once per pixel: a tick asks for the line's point three
-        times (the trail, the error, the bend ahead), and each costs some 30 us of small numpy arrays."""
-        point = self._floor_points.get((u, v))
-        if point is None:
-            if len(self._floor_points) >= 8:
-                self._floor_points.clear()
-            point = self._floor_points[(u, v)] = self.camera.floor_point(u, v)
-        return point
-
-    def _error(self, position_px: float, width: int, height: int) -> tuple[float, float]:
+    def _error(self, position_px: float, width: int, near: tuple[float, float] | None) -> tuple[float, float]:
         """(line error, full-scale error): image columns from the set-point, or metres on the floor
-        sideways (left positive) at the line band's middle row, through the camera model."""
+        sideways (left positive) at the line band's middle row (``near``, through the camera model)."""
         if self.cfg.error == "px":
             return self.cfg.setpoint_px - position_px, width / 2.0
-        rows = band_rows(height, self.band)
-        scale = self.camera.width / width  # frames of another size than the model's: same field of view
-        v = (rows.start + rows.stop - 1) / 2.0 * (self.camera.height / height)
-        _, left = self._floor_point(position_px * scale, v)
-        if left != left:  # the band row is above the horizon: no floor point
+        if near is not None:
+            left = near[1]
+        else:  # the band row is above the horizon: no floor point
+            scale = self.camera.width / width  # frames of another size than the model's: same field of view
             left = (self.camera.cx - position_px * scale) / self.camera.f * self.camera.z_m
         return left - self.cfg.setpoint_m, self.cfg.full_scale_m
 

@@ -101,6 +101,7 @@ def read_line_colour(image: np.ndarray, cfg: LineDetector, line: LineObservation
     pixels = band[:, c0:c1:SAMPLE_STEP].reshape(-1, 3).astype(np.float64)
     if all(math.isfinite(v) for v in (*floor, *tape)):
         y = normalise(pixels, floor, tape)
+        # np.add.reduce / 3 is y.mean(axis=1) without its wrapper: darker than halfway to the floor
         keep = (_chroma_off(pixels, tape, floor) <= TAPE_CHROMA_TOLERANCE) & (np.add.reduce(y, axis=1) / 3 < 0.5)
     else:
         keep = np.ones(len(pixels), dtype=bool)

@@ -3,7 +3,6 @@ through it, and the Raspberry Pi camera pipeline that keeps the lens's whole fie
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
@@ -16,7 +15,13 @@ from behaviours.motion import FollowLine
 from hal.camera_model import CameraModel, focal_px, vfov_deg
 from hal.config import CameraDevice, RobotSpec
 from hal.errors import CameraError
-from hal.real.capture import Capture, imx219_field, libcamera_pipeline, libcamera_request, libcamera_test_command
+from hal.real.capture import (
+    Capture,
+    imx219_field,
+    libcamera_pipeline,
+    libcamera_request,
+    libcamera_test_command,
+)
 from hal.real.diagnose import _check_field_of_view
 from hal.sim.backend import SimBackend
 from hal.sim.worlds import build_world
@@ -86,6 +91,11 @@ def follower(camera: CameraModel) -> FollowLine:
     return FollowLine("follow", cfg, camera, Band(rows=[0.8, 1.0]))
 
 
+def line_error(node: FollowLine, u: float) -> tuple[float, float]:
+    """The follower's (error, full scale) for the line at column ``u`` of a 640x480 frame."""
+    return node._error(u, 640, node._floor(u, 640, 480, node.band))
+
+
 @pytest.mark.parametrize("hfov, pitch", [(86.0, 90.0), (62.2, 90.0), (62.2, 60.0), (86.0, 60.0)])
 def test_the_line_error_is_the_same_floor_offset_whatever_the_lens_and_tilt(hfov: float, pitch: float) -> None:
     camera = CameraModel.from_device(CameraDevice(hfov_deg=hfov, mount={"pitch_deg": pitch}))
@@ -94,7 +104,7 @@ def test_the_line_error_is_the_same_floor_offset_whatever_the_lens_and_tilt(hfov
     ahead, _ = camera.floor_point(camera.cx, v)
     for left in (-0.03, 0.0, 0.012):
         u, _ = camera.robot_to_image(np.array([ahead, left]))
-        error, full_scale = node._error(float(u), 640, 480)
+        error, full_scale = line_error(node, float(u))
         assert error == pytest.approx(left, abs=2e-4)
         assert full_scale == 0.084
 
@@ -104,7 +114,7 @@ def test_the_old_pixel_gains_are_the_metre_gains_on_the_course_camera() -> None:
     f = focal_px(640, 86.0)
     assert 0.008 * f / 0.09 == pytest.approx(30.5, abs=0.01)
     camera = CameraModel.from_device(CameraDevice(preset="course-sim"))
-    error, _ = follower(camera)._error(320.0 - 10.0, 640, 480)
+    error, _ = line_error(follower(camera), 320.0 - 10.0)
     assert error == pytest.approx((10.0 + camera.cx - 320.0) * 0.09 / f, rel=1e-9)
 
 

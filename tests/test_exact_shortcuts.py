@@ -3,15 +3,10 @@ stand in for: the simulator's runs (and a replay of a robot's log) depend on eve
 
 from __future__ import annotations
 
-from pathlib import Path
-from types import SimpleNamespace
-
 import cv2
 import numpy as np
 
-from behaviours.motion import FollowLine
 from hal.sim.synthetic import straight_world
-from missions.loader import load_mission
 from perception.colour import NearestClassifier, _segment_distance
 from perception.config import NearestColours
 from perception.frame_health import (
@@ -154,18 +149,6 @@ def test_nearest_classifier_distances_are_the_appended_forms() -> None:
         assert (got.distance, got.second_distance) == (float(dists[order[0]]), float(dists[order[1]]))
         assert got.nearest == [*spec.classes, "nothing"][order[0]]
 
-
-def test_follow_line_asks_the_camera_once_per_pixel_and_keeps_few() -> None:
-    spec = load_mission(Path(__file__).resolve().parents[1] / "missions" / "lab.yaml").spec
-    follow = FollowLine("Follow line", spec.line_following, line=spec.perception.line)
-    calls = []
-    real = follow.camera.floor_point
-    follow.camera = SimpleNamespace(floor_point=lambda u, v: calls.append((u, v)) or real(u, v))
-    first = follow._floor_point(310.5, 430.0)
-    assert follow._floor_point(310.5, 430.0) == first == real(310.5, 430.0) and len(calls) == 1
-    for u in range(20):
-        assert follow._floor_point(float(u), 400.0) == real(float(u), 400.0)
-    assert len(follow._floor_points) <= 8
 
 
 def _chroma_off_plain(pixels: np.ndarray, tape: np.ndarray, floor: np.ndarray) -> np.ndarray:
