@@ -302,8 +302,9 @@ register(NodeType("FollowLine", FollowLine, _follow_line, LineFollowing, "line_f
 register(NodeType("CrossPatch", CrossPatch, lambda n, p, c: CrossPatch(n, p), Crossing, "crossing",
                   reads=("tracker", "line", "line_seen"), writes=("failure", "line_seen", "line_lost_crossing", "events"),
                   summary="straight across a patch until the tape is back"))
-register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p), LineSearch,
-                  "line_following.lost_line.search", reads=("line_lost_crossing", "line_seen", "line", "frame", "lost_bend"),
+register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p, c.sections.perception.line), LineSearch,
+                  "line_following.lost_line.search",
+                  reads=("line_lost_crossing", "line_seen", "line", "frame", "new_frame", "lost_bend"),
                   writes=("line_lost_crossing", "searching", "search_moved", "searched", "failure", "events"),
                   summary="back up, sweep, drive on"))
 register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNode(n, p), DoubleCheck, "double_check",

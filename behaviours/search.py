@@ -34,6 +34,8 @@ from behaviours.base import Condition, MissionBehaviour
 from behaviours.config import LineSearch
 from behaviours.motion import steer_onto, wrap_angle
 from behaviours.state import TapeArc
+from perception.config import Band, LineDetector
+from perception.line import detect_line
 
 Status = py_trees.common.Status
 
@@ -50,6 +52,12 @@ REPEAT_RADIUS_M = 0.5
 MAX_REPEATS = 2
 #: Only a search this soon after the last one can be a repeat (a lap later the same place is a new loss).
 REPEAT_WITHIN_S = 30.0
+#: While turning, the search also looks for the tape at the image's far edge (this band of rows): turning
+#: in place, the line band near the bottom reaches tape about 0.12 m from the axle, the far edge 0.21 m.
+FAR_BAND = Band(rows=[0.0, 0.15])
+#: A sighting counts only with the robot turned at most this much past the sweep from the search's heading:
+#: creeping towards tape at the image's edge can turn the robot round onto the loop behind it.
+REACH_MARGIN_RAD = math.radians(15.0)
 #: A search driving farther than this along the loop (backing up, driving on) may pass a patch unread.
 ALONG_M = 0.05
 #: A search cut short by another branch (a patch read on the way, a delivery) goes on with the legs it
@@ -103,9 +111,10 @@ class SearchLine(MissionBehaviour):
 
     moves = True
 
-    def __init__(self, name: str, cfg: LineSearch) -> None:
+    def __init__(self, name: str, cfg: LineSearch, line: LineDetector | None = None) -> None:
         super().__init__(name)
         self.cfg = cfg
+        self._far = line.model_copy(update={"band": FAR_BAND}) if line is not None else None
         self._legs: list[tuple[str, float]] = []
         self._planned: list[str] = []  # this search's legs as it started them (its failure says what it did)
         self._origin: tuple[float, float] = (0.0, 0.0)
@@ -196,6 +205,16 @@ class SearchLine(MissionBehaviour):
         odo = self.hal.odometry()
         assert odo is not None
         offset = self._line_offset()
+        if offset is not None and abs(wrap_angle(odo.theta - self._heading)) > self._reach:
+            offset = None  # turned past the sweep (creeping round): tape there is the loop behind, not ahead
+        far = self._far_offset() if offset is None else None
+        if far is not None and abs(wrap_angle(odo.theta - self._heading)) <= self._reach:
+            offset = 0.0 if abs(far) <= CENTRED else far  # never found there: crept towards
+            self._crept += math.dist(self._last_xy, (odo.x, odo.y)) if self._creeping else 0.0
+            if self._crept < CREEP_M:
+                self._creeping, self._last_xy = True, (odo.x, odo.y)
+                self.hal.command(self.cfg.speed, self.cfg.angular_speed * offset)
+                return Status.RUNNING
         if offset is not None and abs(offset) <= CENTRED:
             self._found_at = (odo.x, odo.y, self.hal.now())
             state.event(self.hal.now(), "search_done", found=True)
@@ -236,6 +255,24 @@ class SearchLine(MissionBehaviour):
         drove_on = f" and drove {self.cfg.ahead_m:g} m on" if "ahead" in self._planned else ""  # off a patch
         return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
                           f"{self.cfg.sweep_deg:g} deg each way{drove_on}")
+
+    @property
+    def _reach(self) -> float:
+        """How far from the search's heading a sighting still counts (rad): the sweep and a margin."""
+        return math.radians(self.cfg.sweep_deg) + REACH_MARGIN_RAD
+
+    def _far_offset(self) -> float | None:
+        """Where tape shows along the image's far edge (FAR_BAND), as in :meth:`_line_offset`."""
+        frame = self.state.frame
+        if self._far is None or frame is None or not self.state.new_frame:
+            return None
+        line = detect_line(frame.image, self._far)
+        if not line.found or line.position_px is None:
+            return None
+        half = frame.image.shape[1] / 2.0
+        if line.width_px > MAX_WIDTH_SHARE * 2 * half:
+            return None
+        return max(-1.0, min(1.0, (half - line.position_px) / half))
 
     def _line_offset(self) -> float | None:
         """Where the tape is seen, -1 (right edge) .. 1 (left edge), or None when it is not in view

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from test_faults import assert_failed_cleanly, assert_recovered, events
+from test_faults import assert_recovered, events
 from test_faults import run_lab as run_lab_with
 
 from hal.sim.backend import SimBackend
@@ -41,11 +41,11 @@ def test_a_gap_from_one_patch_nearly_to_the_next_is_crossed_by_reading_the_next_
     assert any(data.get("legs", [None])[-1] == "ahead" for _, data in events(result, "search_started"))
 
 
-def test_a_search_that_drove_on_and_failed_says_so() -> None:
+def test_a_gap_just_after_a_patch_is_bridged_by_the_far_sweep() -> None:
     """Soak seed 26: 0.35 m missing just after office 4's patch. The crossing comes off the patch into the
-    gap; its search sweeps, then drives 0.5 m on, and fails (office 5, met on the way under lab.yaml's light
-    ramp, is not recognised: see the README's benchmark notes). The reason said only "backed up ... and
-    swept", as if the drive on had not been tried."""
+    gap; its sweep in place saw no tape, the drive on 0.5 m did not find it, and the mission failed. The
+    sweep now also looks along the image's far edge (tests/test_search_reach.py) and creeps to the tape
+    seen there beyond the gap."""
     result, hal = run_lab({"after_office": 4, "at": 0.496, "length_m": 0.349}, seed=26, targets=[4, 6, 8])
-    assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
-    assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
+    assert_recovered(result, hal)
+    assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True

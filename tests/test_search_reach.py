@@ -1,0 +1,43 @@
+"""A crossing that comes off its patch beside the tape: the search's sweep must reach the tape.
+
+Turning in place, lab.yaml's line band (the bottom 15% of the image, 0.067-0.086 m ahead of the axle)
+sweeps tape up to about 0.12 m from the axle. A heading gone wrong on the patch (wheels slipping
+unseen by the encoders while crossing it or turning to deliver at it), or a stain lying on a curve
+that the crossing drives straight over, leaves the tape 0.13-0.3 m to one side. The search now also
+looks along the image's far edge (0.18-0.19 m ahead), which reaches about 0.21 m, and creeps towards
+tape seen there. Each test is one soak run written out literally.
+"""
+
+from __future__ import annotations
+
+from test_faults import assert_failed_cleanly, assert_recovered, events
+from test_faults import run_lab as run_lab_with
+
+
+def test_a_slip_while_crossing_a_patch_is_recovered_by_the_far_sweep() -> None:
+    """Wheel-slip soak seed 20: the left wheel slips 29% for 3.1 s from 26.3 s, while the robot crosses
+    office 4's patch; the crossing comes off it 0.14 m beside the tape. Before, the sweep in place saw
+    nothing, the drive on went 0.5 m further off, and the mission failed."""
+    slip = {"at_s": 26.34, "duration_s": 3.136, "left": -0.294, "right": -0.056}
+    result, hal = run_lab_with({"wheel_slips": [slip]}, targets=[4, 6, 8], seed=20)
+    assert_recovered(result, hal)  # every target, no false delivery, within limits, stopped
+    assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
+
+
+def test_a_stain_on_a_curve_is_crossed_and_the_tape_found_beside_it() -> None:
+    """Stain soak seed 4: an orange stain on the tape 55% of the way from office 3 to office 4, where the
+    tape bends. The straight crossing ends 0.14 m beside the tape, out of reach of the sweep in place."""
+    stain = {"after_office": 3, "at": 0.545, "colour": "orange"}
+    result, hal = run_lab_with({"false_patches": [stain]}, targets=[4, 6, 8], seed=4)
+    assert_recovered(result, hal)
+    assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
+
+
+def test_a_search_beyond_reach_fails_cleanly_and_says_it_drove_on() -> None:
+    """Wheel-slip soak seed 33: the slip (3.9 s from 3.3 s) yaws the robot on office 1's patch so far that
+    the crossing comes off it 0.23 m beside the tape, beyond both bands' reach. The mission fails, stopped,
+    and the reason says the drive on was tried too (it used to read as if it had not)."""
+    slip = {"at_s": 3.34, "duration_s": 3.936, "left": -0.069, "right": 0.317}
+    result, hal = run_lab_with({"wheel_slips": [slip]}, targets=[4, 6, 8], seed=33)
+    assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
+    assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
