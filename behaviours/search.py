@@ -6,9 +6,11 @@ was left behind: a turn too sharp for the controller, a slip or a kidnap put the
 So the search reverses (on odometry, holding the heading) to where the line was last seen, then
 turns in place, first towards the side the line was last seen on: the camera, ahead of the
 axle, sweeps an arc across the tape. Tape seen at one side of the image is crept towards,
-steering onto it, until it is in the middle. If the line is lost again at the same place, what
-the search found leads nowhere (a long gap, a patch that was not recognised): the next search
-drives straight on past the place instead, along the line as the robot followed it before its
+steering onto it, until it is in the middle; so is tape seen only along the image's far edge
+(FAR_BAND), which reaches farther from the axle than the line band. Tape seen straight ahead
+there while backing up is tape past a gap: the back leg becomes a drive on to it. If the line is
+lost again at the same place, what the search found leads nowhere (a long gap, a patch that
+was not recognised): the next search drives straight on past the place instead, along the line as the robot followed it before its
 first search there (the sweep that found the tape may have left the robot pointing across it),
 or, where the tape was bending when the line was first lost there, along the arc it bent along
 (a gap in a corner: straight on, the camera leaves the arc within 0.2 m). Driving on past the
@@ -122,6 +124,7 @@ class SearchLine(MissionBehaviour):
         self._found_at: tuple[float, float, float] | None = None  # odometry x, y and time the last search succeeded
         self._repeats = 0
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
+        self._drove_to_far = False  # this search turned its back leg into driving on to tape seen far ahead
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
@@ -155,6 +158,7 @@ class SearchLine(MissionBehaviour):
             self._repeats = 0
         self._start_leg(odo.x, odo.y, odo.theta)
         self._crept, self._creeping = 0.0, False
+        self._drove_to_far = False
         if self._repeats == 0:
             seen = state.line_seen
             self._along = seen.odometry.theta if seen is not None and seen.odometry is not None else None
@@ -207,7 +211,14 @@ class SearchLine(MissionBehaviour):
         offset = self._line_offset()
         if offset is not None and abs(wrap_angle(odo.theta - self._heading)) > self._reach:
             offset = None  # turned past the sweep (creeping round): tape there is the loop behind, not ahead
+        leg = self._legs[0][0] if self._legs else None
         far = self._far_offset() if offset is None else None
+        if far is not None and leg == "back":  # tape ahead, past a gap: drive on to it instead (once)
+            if abs(far) <= CENTRED and not self._drove_to_far:
+                self._drove_to_far = True
+                self._legs[0] = ("ahead", self.cfg.ahead_m)
+                self._start_leg(odo.x, odo.y)
+            far = None  # creeping to it and backing again would shuttle at the band's edge (gap seeds 28, 47)
         if far is not None and abs(wrap_angle(odo.theta - self._heading)) <= self._reach:
             offset = 0.0 if abs(far) <= CENTRED else far  # never found there: crept towards
             self._crept += math.dist(self._last_xy, (odo.x, odo.y)) if self._creeping else 0.0

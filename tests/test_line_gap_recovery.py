@@ -44,8 +44,22 @@ def test_a_gap_from_one_patch_nearly_to_the_next_is_crossed_by_reading_the_next_
 def test_a_gap_just_after_a_patch_is_bridged_by_the_far_sweep() -> None:
     """Soak seed 26: 0.35 m missing just after office 4's patch. The crossing comes off the patch into the
     gap; its sweep in place saw no tape, the drive on 0.5 m did not find it, and the mission failed. The
-    sweep now also looks along the image's far edge (tests/test_search_reach.py) and creeps to the tape
-    seen there beyond the gap."""
+    search now also looks along the image's far edge (tests/test_search_reach.py): at the end of the drive
+    on it sees the tape beyond the gap there and creeps on to it."""
     result, hal = run_lab({"after_office": 4, "at": 0.496, "length_m": 0.349}, seed=26, targets=[4, 6, 8])
     assert_recovered(result, hal)
     assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
+
+
+def test_tape_seen_far_ahead_while_backing_up_is_driven_to_not_shuttled_at() -> None:
+    """Soak seed 28: 0.13 m missing halfway from office 1 to office 2. Driving on while lost stopped with the
+    tape beyond the gap in mid-image, just short of the line band; the search then backed up, the far edge
+    caught that tape's end, the robot crept towards it, lost it at the band's edge and backed again: 80 s of
+    shuttling, then the line was "lost at the same place 3 times". Tape seen straight ahead while backing up
+    now ends the back leg: the search drives on to it, found at once."""
+    result, hal = run_lab({"after_office": 1, "at": 0.517, "length_m": 0.13}, seed=28, targets=[4, 6, 8])
+    assert_recovered(result, hal)
+    searches = events(result, "search_started")
+    assert len(searches) == 1 and searches[0][1]["repeat"] == 0
+    started, done = searches[0][0], events(result, "search_done")[0]
+    assert done[1]["found"] is True and done[0] - started < 10.0  # seconds, not the 80 s of shuttling
