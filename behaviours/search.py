@@ -10,8 +10,9 @@ steering onto it, until it is in the middle; so is tape seen only along the imag
 (FAR_BAND), which reaches farther from the axle than the line band. Tape seen straight ahead
 there while backing up is tape past a gap: the back leg becomes a drive on to it. If the line is
 lost again at the same place, what the search found leads nowhere (a long gap, a patch that
-was not recognised): the next search drives straight on past the place instead, along the line as the robot followed it before its
-first search there (the sweep that found the tape may have left the robot pointing across it),
+was not recognised): the next search drives straight on past the place instead, along the
+line as the robot followed it before its first search there (the sweep that found the tape may
+have left the robot pointing across it),
 or, where the tape was bending when the line was first lost there, along the arc it bent along
 (a gap in a corner: straight on, the camera leaves the arc within 0.2 m). Driving on past the
 place is driving along the loop: a patch seen on the way is read (a gap may reach from one
