@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
@@ -126,6 +127,7 @@ class SearchLine(MissionBehaviour):
         self._repeats = 0
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
         self._drove_to_far = False  # this search turned its back leg into driving on to tape seen far ahead
+        self._far_seen: tuple[int, float | None] = (-1, None)  # the frame the far edge was last read on, and what it showed
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
@@ -274,14 +276,21 @@ class SearchLine(MissionBehaviour):
         return math.radians(self.cfg.sweep_deg) + REACH_MARGIN_RAD
 
     def _far_offset(self) -> float | None:
-        """Where tape shows along the image's far edge (FAR_BAND), as in :meth:`_line_offset`."""
+        """Where tape shows along the image's far edge (FAR_BAND), as in :meth:`_line_offset`: read once
+        per frame and held until the next, as the line band's sighting is (a camera slower than the tick
+        would otherwise have the robot creep on one tick and turn in place on the next)."""
         frame = self.state.frame
-        if self._far is None or frame is None or not self.state.new_frame:
+        if self._far is None or frame is None:
             return None
-        line = detect_line(frame.image, self._far)
+        if self._far_seen[0] != frame.seq:
+            self._far_seen = (frame.seq, self._far_reading(frame.image))
+        return self._far_seen[1]
+
+    def _far_reading(self, image: np.ndarray) -> float | None:
+        line = detect_line(image, self._far)
         if not line.found or line.position_px is None:
             return None
-        half = frame.image.shape[1] / 2.0
+        half = image.shape[1] / 2.0
         if line.width_px > MAX_WIDTH_SHARE * 2 * half:
             return None
         return max(-1.0, min(1.0, (half - line.position_px) / half))

@@ -41,3 +41,19 @@ def test_a_search_beyond_reach_fails_cleanly_and_says_it_drove_on() -> None:
     result, hal = run_lab_with({"wheel_slips": [slip]}, targets=[4, 6, 8], seed=33)
     assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
     assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
+
+
+def test_a_camera_slower_than_the_tick_creeps_to_the_far_sighting_without_jerking() -> None:
+    """Slip seed 20 with a 10 fps camera (the tree ticks at 20 Hz): the far edge's sighting is held until
+    the next frame, as the line band's is. It used to count only on the tick a frame arrived, so the robot
+    crept towards the tape on one tick and turned in place on the next: 54 switches between the two in
+    one search (2 at 30 fps, where every tick has a new frame)."""
+    slip = {"at_s": 26.34, "duration_s": 3.136, "left": -0.294, "right": -0.056}
+    result, hal = run_lab_with({"wheel_slips": [slip]}, {"robot": {"camera": {"fps": 10}}}, targets=[4, 6, 8],
+                               seed=20)
+    assert_recovered(result, hal)
+    start, end = events(result, "search_started")[0][0], events(result, "search_done")[0][0]
+    kinds = ["turn" if v == 0.0 and w != 0.0 else "creep" if v > 0.0 else "other"
+             for t, v, w in hal.command_log if start <= t <= end]
+    switches = sum(1 for a, b in zip(kinds, kinds[1:]) if {a, b} == {"turn", "creep"})
+    assert switches <= 10, switches
