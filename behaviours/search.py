@@ -12,9 +12,9 @@ there while backing up is tape past a gap: the back leg becomes a drive on to it
 lost again at the same place, what the search found leads nowhere (a long gap, a patch that
 was not recognised): the next search drives straight on past the place instead, along the
 line as the robot followed it before its first search there (the sweep that found the tape may
-have left the robot pointing across it),
-or, where the tape was bending when the line was first lost there, along the arc it bent along
-(a gap in a corner: straight on, the camera leaves the arc within 0.2 m). Driving on past the
+have left the robot pointing across it), or, where the tape was bending when the line was first
+lost there, along the arc it bent along (a gap in a corner: straight on, the camera leaves the
+arc within 0.2 m). Driving on past the
 place is driving along the loop: a patch seen on the way is read (a gap may reach from one
 patch to the next, hiding all the tape between them). If that finds nothing either, or the
 line is lost there a third time, the robot stops and the mission fails rather than wander off
@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
@@ -39,7 +38,7 @@ from behaviours.config import LineSearch
 from behaviours.motion import steer_onto, wrap_angle
 from behaviours.state import TapeArc
 from perception.config import Band, LineDetector
-from perception.line import detect_line
+from perception.line import LineObservation, detect_line
 
 Status = py_trees.common.Status
 
@@ -56,8 +55,8 @@ REPEAT_RADIUS_M = 0.5
 MAX_REPEATS = 2
 #: Only a search this soon after the last one can be a repeat (a lap later the same place is a new loss).
 REPEAT_WITHIN_S = 30.0
-#: While turning, the search also looks for the tape at the image's far edge (this band of rows): turning
-#: in place, the line band near the bottom reaches tape about 0.12 m from the axle, the far edge 0.21 m.
+#: Where the line band shows no tape, the search also looks at the image's far edge (this band of rows):
+#: turning in place, the line band near the bottom reaches tape about 0.12 m from the axle, the far edge 0.21 m.
 FAR_BAND = Band(rows=[0.0, 0.15])
 #: A sighting counts only with the robot turned at most this much past the sweep from the search's heading:
 #: creeping towards tape at the image's edge can turn the robot round onto the loop behind it.
@@ -212,7 +211,8 @@ class SearchLine(MissionBehaviour):
         odo = self.hal.odometry()
         assert odo is not None
         offset = self._line_offset()
-        if offset is not None and abs(wrap_angle(odo.theta - self._heading)) > self._reach:
+        within = abs(wrap_angle(odo.theta - self._heading)) <= self._reach
+        if not within:
             offset = None  # turned past the sweep (creeping round): tape there is the loop behind, not ahead
         leg = self._legs[0][0] if self._legs else None
         far = self._far_offset() if offset is None else None
@@ -222,7 +222,7 @@ class SearchLine(MissionBehaviour):
                 self._legs[0] = ("ahead", self.cfg.ahead_m)
                 self._start_leg(odo.x, odo.y)
             far = None  # creeping to it and backing again would shuttle at the band's edge (gap seeds 28, 47)
-        if far is not None and abs(wrap_angle(odo.theta - self._heading)) <= self._reach:
+        if far is not None and within:
             offset = 0.0 if abs(far) <= CENTRED else far  # never found there: crept towards
             self._crept += math.dist(self._last_xy, (odo.x, odo.y)) if self._creeping else 0.0
             if self._crept < CREEP_M:
@@ -283,28 +283,15 @@ class SearchLine(MissionBehaviour):
         if self._far is None or frame is None:
             return None
         if self._far_seen[0] != frame.seq:
-            self._far_seen = (frame.seq, self._far_reading(frame.image))
+            self._far_seen = (frame.seq, _offset(detect_line(frame.image, self._far), frame.image.shape[1]))
         return self._far_seen[1]
 
-    def _far_reading(self, image: np.ndarray) -> float | None:
-        line = detect_line(image, self._far)
-        if not line.found or line.position_px is None:
-            return None
-        half = image.shape[1] / 2.0
-        if line.width_px > MAX_WIDTH_SHARE * 2 * half:
-            return None
-        return max(-1.0, min(1.0, (half - line.position_px) / half))
-
     def _line_offset(self) -> float | None:
-        """Where the tape is seen, -1 (right edge) .. 1 (left edge), or None when it is not in view
-        (or seen across rather than along the robot)."""
+        """Where the line band shows the tape (see :func:`_offset`)."""
         line, frame = self.state.line, self.state.frame
-        if line is None or not line.found or line.position_px is None or frame is None:
+        if line is None or frame is None:
             return None
-        half = frame.image.shape[1] / 2.0
-        if line.width_px > MAX_WIDTH_SHARE * 2 * half:
-            return None
-        return max(-1.0, min(1.0, (half - line.position_px) / half))
+        return _offset(line, frame.image.shape[1])
 
     def _fail(self, reason: str) -> Status:
         self.hal.stop()
@@ -319,3 +306,14 @@ class SearchLine(MissionBehaviour):
         if self._state is not None:
             self._state.searching = False
         super().terminate(new_status)
+
+
+def _offset(line: LineObservation, width: int) -> float | None:
+    """Where ``line`` shows the tape in an image ``width`` pixels wide, -1 (right edge) .. 1 (left edge),
+    or None when it is not in view (or seen across rather than along the robot)."""
+    if not line.found or line.position_px is None:
+        return None
+    half = width / 2.0
+    if line.width_px > MAX_WIDTH_SHARE * 2 * half:
+        return None
+    return max(-1.0, min(1.0, (half - line.position_px) / half))
