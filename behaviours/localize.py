@@ -95,6 +95,7 @@ class BayesUpdate(MissionBehaviour):
         if step is not None and step.not_an_office > self.cfg.odometry.not_an_office_above:  # type: ignore[union-attr]
             filt.undo_predict()  # a stain between offices: the belief and the distance origin stay
             state.not_an_office += 1
+            state.tracker.judged_stain(colour)  # a patch it runs into is read on its own
             truth = self.hal.ground_truth()
             state.event(now, "not_an_office", reading=colour, distance_m=round(step.distance, 4),
                         probability=round(step.not_an_office, 6),

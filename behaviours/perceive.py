@@ -120,13 +120,14 @@ class Perceive(MissionBehaviour):
             return py_trees.common.Status.SUCCESS
         if state.colour_fit is not None:
             state.colour_fit.observe(detail, frame.stamp, patch=seen.patch)  # do readings still fit the calibration?
-        was_on = state.tracker.on_patch
+        was_on, episode = state.tracker.on_patch, state.tracker.episode
         if not (colour == NOTHING and was_on and seen.covered and state.tracker.episode == self._delivered_on
                 and self._episode_rgb.same_patch(rgb, self.patches.background.floor)):
             state.tracker.observe(colour)
-        if state.tracker.on_patch and not was_on:
+        if state.tracker.episode != episode:  # entered a patch (or, from a stain, the patch it touches)
             self._episode_rgb = EpisodeColour()
-            state.event(now, "patch_detected", colour=colour, episode=state.tracker.episode)
+            state.event(now, "patch_detected", colour=colour, episode=state.tracker.episode,
+                        **({"after_stain": True} if was_on else {}))
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
         if state.tracker.on_patch and colour != NOTHING:

@@ -45,6 +45,7 @@ class PatchTracker:
     _colour_run: int = 0
     _nothing_run: int = 0
     _last_colour: str = NOTHING
+    _stain: str | None = None  # the colour this episode was read as and judged not an office
 
     def observe(self, colour: str) -> None:
         if colour == NOTHING:
@@ -52,13 +53,24 @@ class PatchTracker:
             self._nothing_run += 1
             if self.on_patch and self._nothing_run >= self.clear_frames:
                 self.on_patch = False
+                self._stain = None
         else:
             self._nothing_run = 0
             self._colour_run = self._colour_run + 1 if colour == self._last_colour else 1
-            if not self.on_patch and self._colour_run >= self.enter_frames:
-                self.on_patch = True
+            if self._colour_run >= self.enter_frames and (
+                    not self.on_patch or (self._stain is not None and colour != self._stain)):
+                self.on_patch = True  # a patch, or one the stain just read runs into (no floor between)
                 self.episode += 1
+                self._stain = None
         self._last_colour = colour
+
+    def judged_stain(self, colour: str) -> None:
+        """This episode was read as ``colour`` and judged not an office: a stain. A stain can touch the
+        next patch with no floor between them; another colour read within the episode for
+        ``enter_frames`` frames is then that patch, an episode of its own (without this the patch is
+        crossed unread)."""
+        if self.on_patch:
+            self._stain = colour
 
     @property
     def unhandled(self) -> bool:

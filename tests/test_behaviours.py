@@ -11,7 +11,7 @@ import pytest
 from behaviours.conditions import OnPatch
 from behaviours.motion import CrossPatch, DriveFor, FollowLine, wrap_angle
 from behaviours.search import LineLost, SearchLine
-from behaviours.state import DeliveryRecord
+from behaviours.state import DeliveryRecord, PatchTracker
 from missions.compiler import compile_mission, delivery_branch
 
 Status = py_trees.common.Status
@@ -266,3 +266,21 @@ def test_lab_reads_and_double_checks_a_patch_on_the_move_and_crosses_it_at_the_t
     # read twice at the top speed: no creep (the wheels still catching up from the line follower's pace)
     assert len(reading) >= 6 and {v for v, _ in reading} == {0.26} and min(v for _, v in reading) > 0.19
     assert len(crossing) >= 20 and {v for v, _ in crossing[5:]} == {0.26} and min(v for _, v in crossing[5:]) > 0.25
+
+
+def test_a_stains_episode_opens_a_new_one_for_the_patch_it_runs_into() -> None:
+    """Judged a stain, the episode's other colour held for enter_frames is a patch of its own; on a
+    patch that was read as an office (or for a single odd frame) the episode stays one."""
+    def episodes(readings: list[str], stain_after: int | None) -> int:
+        tracker = PatchTracker(enter_frames=2, clear_frames=3)
+        for i, colour in enumerate(readings):
+            tracker.observe(colour)
+            if i == stain_after:
+                tracker.judged_stain(readings[i])
+        return tracker.episode
+
+    stain_then_patch = ["green", "green", "green", "nothing", "nothing", "blue", "blue", "blue"]
+    assert episodes(stain_then_patch, stain_after=2) == 2
+    assert episodes(stain_then_patch, stain_after=None) == 1  # an office read green: one patch
+    assert episodes(["green", "green", "green", "blue", "green", "green"], stain_after=2) == 1  # one odd frame
+    assert episodes(["green", "green", "nothing", "nothing", "nothing", "blue", "blue"], stain_after=1) == 2

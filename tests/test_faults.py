@@ -258,6 +258,20 @@ def test_a_stain_just_before_a_target_neither_blocks_it_nor_takes_its_mail() -> 
     assert [d.true_office for d in result.state.deliveries] == [8] and not events(result, "relocalize")
 
 
+def test_a_stain_touching_the_next_patch_does_not_hide_it() -> None:
+    """Stain soak seed 22: a green stain 63% of the way from office 7 to office 8 touches office 8's blue
+    patch, so the camera goes from stain to patch with no floor between: one patch episode. Its first
+    readings are green, 0.57 m after office 7: not an office. Office 8's blue used to be crossed unread,
+    every lap, until the 600 s limit; now another colour within a stain's episode is a patch of its own."""
+    stain = {"after_office": 7, "at": 0.631, "colour": "green"}
+    result, hal = run_lab({"false_patches": [stain]}, targets=[4, 6, 8], seed=22)
+    assert_recovered(result, hal)
+    assert [d["reading"] for _, d in events(result, "not_an_office")] == ["green"]
+    after = [d for _, d in events(result, "patch_detected") if d.get("after_stain")]
+    assert [d["colour"] for d in after] == ["blue"]
+    assert [d.true_office for d in result.state.deliveries] == [4, 6, 8] and result.sim_time_s < 60.0
+
+
 #: A green stain 0.78 m after office 3, in the 2.2 m gap before office 4: exactly the spacing of the
 #: short gaps, where a green office lies (1 -> 2, 4 -> 5), so the stain reads as one of them.
 STAIN_AT_A_SHORT_GAPS_LENGTH = {"false_patches": [{"after_office": 3, "at": 0.315, "colour": "green"}]}
