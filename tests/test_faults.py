@@ -21,6 +21,7 @@ from hal.sim.backend import SimBackend
 from hal.sim.config import SimSpec
 from hal.sim.faults import FaultInjector, between, point_at
 from hal.sim.worlds import build_world
+from missions.backends import open_backend
 from missions.compiler import compile_mission
 from missions.loader import load_mission_text
 from missions.runner import RunResult, run_mission
@@ -40,7 +41,8 @@ def run_lab(faults: dict[str, Any], overrides: dict[str, Any] | None = None, *, 
         data = deep_merge(data, overrides)
     mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{LAB} (with faults)", base_path=LAB)
     world = build_world(list(mission.colours), mission.start_before, mission.spec.sim, mission.base_dir)
-    hal = SimBackend(world, mission.spec.sim, seed=seed)
+    hal = open_backend(mission, name="sim", seed=seed, world=world)  # odometry's heading as robot.heading says
+    assert isinstance(hal, SimBackend)
     return run_mission(compile_mission(mission), hal), hal
 
 
@@ -299,12 +301,40 @@ def test_without_odometry_that_stain_takes_the_targets_mail() -> None:
 # ---------------------------------------------------------------- motion
 
 
+def heading_error_deg(hal: SimBackend) -> float:
+    """How far odometry's heading is from the true one now (odometry starts at 0 in the start pose)."""
+    odo, truth = hal.odometry(), hal.true_pose
+    return abs(math.degrees(math.remainder(odo.theta - (truth.theta - hal.world.start_pose[2]), 2 * math.pi)))
+
+
 def test_wheel_slip_the_encoders_do_not_see_is_corrected_by_the_line_follower() -> None:
-    result, hal = run_lab({"wheel_slips": [{"at_s": 20.0, "duration_s": 3.0, "left": 0.8, "right": -0.5}]},
-                          targets=[4])
+    slip = {"wheel_slips": [{"at_s": 20.0, "duration_s": 3.0, "left": 0.8, "right": -0.5}]}
+    result, hal = run_lab(slip, {"robot": {"heading": "wheels"}}, targets=[4])
     assert_recovered(result, hal)
-    odo, truth = hal.odometry(), hal.true_pose  # the slip is real: odometry and truth disagree
-    assert abs(math.degrees(math.remainder(odo.theta - (truth.theta - hal.world.start_pose[2]), 2 * math.pi))) > 5.0
+    assert heading_error_deg(hal) > 5.0  # the slip is real: the wheels' heading and the truth disagree
+    result, hal = run_lab(slip, targets=[4])  # the TurtleBot3's own heading: the IMU's gyro sees the slip's turn
+    assert_recovered(result, hal)
+    assert heading_error_deg(hal) < 2.0
+
+
+#: Soak seed 8: the slip (left wheel 26% slower, right 46% faster, 1.5 s) yaws the robot on office 0's patch.
+SLIP_ON_A_PATCH = {"wheel_slips": [{"at_s": 6.52, "duration_s": 1.493, "left": -0.262, "right": 0.458}]}
+
+
+def test_a_slip_on_a_patch_is_seen_by_the_gyro_and_the_crossing_stays_on_the_tape() -> None:
+    """With the heading from the wheels, the crossing held a heading the slip had turned unseen, came off
+    the patch beside the tape, and the search did not find it (30.6 s, failed); the gyro sees the turn,
+    so the crossing steers back along the tape's line and the run goes on as if nothing had happened."""
+    result, hal = run_lab(SLIP_ON_A_PATCH, seed=8)
+    assert_recovered(result, hal)
+    assert events(result, "search_done") == [] and result.sim_time_s < 55.0
+
+
+def test_with_the_heading_from_the_wheels_that_slip_ends_the_run_stopped() -> None:
+    """The control: ``robot.heading: wheels`` (as the dynamixel backend has it) cannot see the slip's turn."""
+    result, hal = run_lab(SLIP_ON_A_PATCH, {"robot": {"heading": "wheels"}}, seed=8)
+    assert_safe(result, hal)
+    assert result.summary()["outcome"] == "failed" and "line lost and not found" in result.summary()["reason"]
 
 
 def test_a_gap_in_the_tape_is_crossed_by_searching_ahead() -> None:

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from behaviours.config import LiftDetection
@@ -81,7 +82,8 @@ def test_the_simulated_imu_feels_the_lift_and_the_wheels_spin_in_the_air() -> No
         hal.advance(0.05)
         if abs(hal.now() - 1.9) < 1e-6:
             assert hal.true_pose == in_air_pose  # the wheels turn ...
-            assert hal.odometry().y == in_air_odo.y and hal.odometry().x > in_air_odo.x + 0.05  # ... encoders count
+            # ... the encoders count, and the gyro (odometry's heading) feels no turn: straight on
+            assert hal.odometry().y == pytest.approx(in_air_odo.y, abs=1e-3) and hal.odometry().x > in_air_odo.x + 0.05
     level = [tilt for t, tilt, _ in samples if t < 1.0 or t >= 2.0]
     air = [tilt for t, tilt, _ in samples if 1.0 <= t < 2.0]
     assert max(level) < 1.0 and min(air) > 19.0

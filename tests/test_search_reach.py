@@ -5,7 +5,10 @@ sweeps tape up to about 0.12 m from the axle. A heading gone wrong on the patch 
 unseen by the encoders while crossing it or turning to deliver at it), or a stain lying on a curve
 that the crossing drives straight over, leaves the tape 0.13-0.3 m to one side. The search now also
 looks along the image's far edge (0.18-0.19 m ahead), which reaches about 0.21 m, and creeps towards
-tape seen there. Each test is one soak run written out literally.
+tape seen there. Each test is one soak run written out literally; the slips with odometry's heading
+from the wheels (``robot.heading: wheels``, as on bare XM430s, and as the simulator had it when these
+were soak runs): with the TurtleBot3's IMU heading the gyro sees the slip's turn and the crossing
+stays on the tape (tests/test_faults.py), so these searches are then not needed.
 """
 
 from __future__ import annotations
@@ -13,13 +16,15 @@ from __future__ import annotations
 from test_faults import assert_failed_cleanly, assert_recovered, events
 from test_faults import run_lab as run_lab_with
 
+WHEELS = {"robot": {"heading": "wheels"}}
+
 
 def test_a_slip_while_crossing_a_patch_is_recovered_by_the_far_sweep() -> None:
     """Wheel-slip soak seed 20: the left wheel slips 29% for 3.1 s from 26.3 s, while the robot crosses
     office 4's patch; the crossing comes off it 0.14 m beside the tape. Before, the sweep in place saw
     nothing, the drive on went 0.5 m further off, and the mission failed."""
     slip = {"at_s": 26.34, "duration_s": 3.136, "left": -0.294, "right": -0.056}
-    result, hal = run_lab_with({"wheel_slips": [slip]}, targets=[4, 6, 8], seed=20)
+    result, hal = run_lab_with({"wheel_slips": [slip]}, WHEELS, targets=[4, 6, 8], seed=20)
     assert_recovered(result, hal)  # every target, no false delivery, within limits, stopped
     assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
 
@@ -38,7 +43,7 @@ def test_a_search_beyond_reach_fails_cleanly_and_says_it_drove_on() -> None:
     the crossing comes off it 0.23 m beside the tape, beyond both bands' reach. The mission fails, stopped,
     and the reason says the drive on was tried too (it used to read as if it had not)."""
     slip = {"at_s": 3.34, "duration_s": 3.936, "left": -0.069, "right": 0.317}
-    result, hal = run_lab_with({"wheel_slips": [slip]}, targets=[4, 6, 8], seed=33)
+    result, hal = run_lab_with({"wheel_slips": [slip]}, WHEELS, targets=[4, 6, 8], seed=33)
     assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
     assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
 
@@ -49,7 +54,7 @@ def test_a_camera_slower_than_the_tick_creeps_to_the_far_sighting_without_jerkin
     crept towards the tape on one tick and turned in place on the next: 54 switches between the two in
     one search (2 at 30 fps, where every tick has a new frame)."""
     slip = {"at_s": 26.34, "duration_s": 3.136, "left": -0.294, "right": -0.056}
-    result, hal = run_lab_with({"wheel_slips": [slip]}, {"robot": {"camera": {"fps": 10}}}, targets=[4, 6, 8],
+    result, hal = run_lab_with({"wheel_slips": [slip]}, {"robot": {"camera": {"fps": 10}, "heading": "wheels"}}, targets=[4, 6, 8],
                                seed=20)
     assert_recovered(result, hal)
     start, end = events(result, "search_started")[0][0], events(result, "search_done")[0][0]

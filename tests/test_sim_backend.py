@@ -16,7 +16,9 @@ from hal.sim.config import (
     SimCamera,
     SimDrive,
     SimFaults,
+    SimGyro,
     SimSpec,
+    WheelSlip,
 )
 from hal.sim.kinematics import DifferentialDrive
 from hal.sim.lighting import LightingSchedule, NoiseBank, apply_lighting
@@ -40,8 +42,9 @@ def make_spec(**overrides: object) -> SimSpec:
     return SimSpec(**fields)  # type: ignore[arg-type]
 
 
-def started(spec: SimSpec | None = None, *, seed: int = 0, world: World | None = None) -> SimBackend:
-    sim = SimBackend(world or make_world(), spec or make_spec(), seed=seed)
+def started(spec: SimSpec | None = None, *, seed: int = 0, world: World | None = None,
+            heading: str = "imu") -> SimBackend:
+    sim = SimBackend(world or make_world(), spec or make_spec(), seed=seed, heading=heading)  # type: ignore[arg-type]
     sim.start()
     return sim
 
@@ -118,9 +121,9 @@ def test_commands_are_clamped_to_waffle_pi_limits() -> None:
     assert sim.true_pose.x - x0 == pytest.approx(0.26, abs=1e-3)
     sim.command(0.0, 9.0)
     run(sim, 1.0)
-    h0 = sim.odometry().theta
+    h0 = sim.true_pose.theta
     run(sim, 0.5)
-    assert (sim.odometry().theta - h0) % (2 * math.pi) == pytest.approx(0.91, abs=1e-3)
+    assert (sim.true_pose.theta - h0) % (2 * math.pi) == pytest.approx(0.91, abs=1e-3)
 
 
 def test_motor_lag_reaches_63_percent_after_tau() -> None:
@@ -152,10 +155,13 @@ def test_timed_quarter_turn_turns_90_degrees() -> None:
     assert sim.ground_truth().distance_travelled_m == pytest.approx(0.0, abs=1e-9)
 
 
-def drive_a_curve(wheel_noise: float, seed: int = 3) -> SimBackend:
+def drive_a_curve(wheel_noise: float, seed: int = 3, *, heading: str = "wheels", gyro: SimGyro = SimGyro(),
+                  slip: tuple[float, float] = (0.0, 0.0)) -> SimBackend:
     world = make_world()
     world.start_pose = (0.0, 0.0, 0.0)  # odometry frame == world frame
-    sim = started(make_spec(drive=SimDrive(wheel_noise=wheel_noise)), seed=seed, world=world)
+    faults = SimFaults(wheel_slips=[WheelSlip(at_s=0.0, duration_s=10.0, left=slip[0], right=slip[1])] if any(slip) else [])
+    sim = started(make_spec(drive=SimDrive(wheel_noise=wheel_noise, gyro=gyro), faults=faults), seed=seed, world=world,
+                  heading=heading)
     sim.command(0.2, 0.4)
     run(sim, 5.0)
     return sim
@@ -167,6 +173,31 @@ def test_odometry_equals_truth_without_slip() -> None:
     assert (odo.x, odo.y, odo.theta) == pytest.approx((true.x, true.y, true.theta), abs=1e-12)
     assert odo.stamp == sim.now()
     assert sim.ground_truth().distance_travelled_m == pytest.approx(0.2 * (5.0 - 0.1), abs=0.015)  # 0.1 s lag
+
+
+def test_the_gyros_heading_follows_the_turn_a_slip_makes_the_wheels_heading_does_not() -> None:
+    slip = (-0.2, 0.3)  # 5 s of the right wheel turning faster than its encoder says: the robot turns more
+    wheels, imu = drive_a_curve(0.0, slip=slip), drive_a_curve(0.0, heading="imu", slip=slip)
+    turned = wheels.true_pose.theta
+    assert turned == imu.true_pose.theta  # the same drive: only the heading's source differs
+    assert abs(math.degrees(wheels.odometry().theta - turned)) > 30.0
+    assert abs(math.degrees(imu.odometry().theta - turned)) < 3.0  # the run's scale error and offset
+    perfect = drive_a_curve(0.0, heading="imu", slip=slip, gyro=SimGyro(bias=0.0, scale_error=0.0, noise_density=0.0))
+    assert perfect.odometry().theta == pytest.approx(turned, abs=1e-12)
+
+
+def test_the_gyro_drifts_by_its_offset_and_noise_and_the_seed_draws_them() -> None:
+    """Standing still for 60 s: the heading wanders by the run's offset (sigma 0.05 deg/s) and the noise."""
+    def drift(seed: int) -> float:
+        sim = started(make_spec(drive=SimDrive(wheel_noise=0.0)), seed=seed, heading="imu")
+        run(sim, 60.0, dt=0.5)
+        assert sim.true_pose.theta == sim.world.start_pose[2]
+        return math.degrees(sim.odometry().theta)
+
+    drifts = [drift(seed) for seed in range(20)]
+    assert drift(3) == drifts[3] and len(set(drifts)) == 20
+    assert 0.5 < float(np.std(drifts)) < 6.0  # 60 s x 0.05 deg/s = 3 deg
+    assert drift(3) == drifts[3]
 
 
 def test_odometry_drifts_from_truth_with_slip() -> None:

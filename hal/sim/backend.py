@@ -9,17 +9,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Literal
 
 import cv2
 import numpy as np
 
 from hal.backends import BuildRequest
 from hal.base import Backend, Frame, GroundTruth, Imu, Odometry, Pose
+from hal.config import RobotSpec
 from hal.errors import BackendError
 from hal.sim.camera import PinholeCamera, PoseTuple, floor_px_to_world
 from hal.sim.config import SimSpec
 from hal.sim.faults import NO_FAULTS, CaptureFaults, FaultInjector
+from hal.sim.gyro import Gyro
 from hal.sim.kinematics import DifferentialDrive
 from hal.sim.lighting import (
     NEUTRAL,
@@ -174,9 +176,14 @@ class FloorRenderer:
 
 
 class SimBackend(Backend):
-    """A TurtleBot3 Waffle Pi on a simulated floor; time passes only in :meth:`advance`."""
+    """A TurtleBot3 Waffle Pi on a simulated floor; time passes only in :meth:`advance`.
 
-    def __init__(self, world: World, spec: SimSpec, *, seed: int = 0, realtime: bool = False) -> None:
+    ``heading`` is where odometry's heading comes from, as on the robot (``robot.heading``): the
+    IMU's gyro (``spec.drive.gyro``) or the wheels.
+    """
+
+    def __init__(self, world: World, spec: SimSpec, *, seed: int = 0, realtime: bool = False,
+                 heading: Literal["imu", "wheels"] = "imu") -> None:
         if spec.randomize is not None:  # a random lab (the same spec again if already drawn)
             spec = randomized_spec(spec)
         self._faults = FaultInjector(spec, world, seed=int(seed))  # stains and tape gaps repaint a copy
@@ -184,6 +191,7 @@ class SimBackend(Backend):
         self.world = world
         self.spec = spec
         self.realtime = realtime
+        self.heading = heading
         self.max_linear = spec.drive.max_linear
         self.max_angular = spec.drive.max_angular
         lens = spec.camera.resolved()  # a mission's is robot.camera's (missions/schema.py)
@@ -213,8 +221,9 @@ class SimBackend(Backend):
     def reset(self, seed: int | None = None) -> None:
         """Back to the start pose at time 0 with fresh odometry; ``None`` keeps the seed."""
         self.seed = self.seed if seed is None else int(seed)
-        drive_seq, noise_seq = np.random.SeedSequence(self.seed).spawn(2)
-        self._drive = DifferentialDrive(self.spec.drive, np.random.default_rng(drive_seq), self.world.start_pose)
+        drive_seq, noise_seq, gyro_seq = np.random.SeedSequence(self.seed).spawn(3)
+        gyro = Gyro(self.spec.drive.gyro, np.random.default_rng(gyro_seq)) if self.heading == "imu" else None
+        self._drive = DifferentialDrive(self.spec.drive, np.random.default_rng(drive_seq), self.world.start_pose, gyro)
         if self.spec.noise_sigma > 0 and self._noise_seed != self.seed:
             cam = self.camera
             self._noise = NoiseBank(cam.height, cam.width, self.spec.noise_sigma, np.random.default_rng(noise_seq))
@@ -371,4 +380,11 @@ def build(request: BuildRequest) -> SimBackend:
     world = request.world
     if world is None:
         world = build_world(list(request.offices), request.start_before, request.sim, request.base_dir)
-    return SimBackend(world, request.sim, seed=request.seed, realtime=request.realtime)
+    return SimBackend(world, request.sim, seed=request.seed, realtime=request.realtime,
+                      heading=odometry_heading(request.robot))
+
+
+def odometry_heading(robot: RobotSpec) -> Literal["imu", "wheels"]:
+    """The heading source of the robot the mission describes: ``robot.heading`` on a TurtleBot3 (its OpenCR
+    has the IMU), the wheels on bare XM430s (the dynamixel backend has no IMU)."""
+    return "wheels" if robot.backend == "dynamixel" else robot.heading

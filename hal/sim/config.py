@@ -140,11 +140,27 @@ class SimCamera(Strict):
         return self.model_copy(update=missing) if missing else self
 
 
+class SimGyro(Strict):
+    """The OpenCR's yaw-rate gyro (an MPU-9250), whose integral is the odometry heading with ``robot.heading: imu``.
+
+    The defaults are the datasheet's: a rate noise density of 0.01 deg/s/sqrt(Hz) and a sensitivity
+    tolerance of +-3% (taken as 2 sigma); the zero-rate offset left after the firmware's calibration at
+    start-up is a guess on the pessimistic side (0.05 deg/s, 3 degrees a minute).
+    """
+
+    bias: NonNegative = Field(0.05, description="Sigma of the run's constant zero-rate offset, deg/s.")
+    scale_error: Annotated[float, Field(ge=0.0, le=0.2)] = Field(
+        0.015, description="Sigma of the run's relative sensitivity error (0.015: 1.5%).")
+    noise_density: NonNegative = Field(0.01, description="White rate noise, deg/s per sqrt(Hz).")
+
+
 class SimDrive(Strict):
     max_linear: Positive = Field(0.26, description="Waffle Pi top speed, m/s.")
     max_angular: Positive = Field(1.82, description="Waffle Pi top turn rate, rad/s.")
     motor_tau_s: NonNegative = Field(0.1, description="First-order motor lag time constant.")
     wheel_noise: NonNegative = Field(0.02, description="Relative speed noise of the wheels (slip).")
+    gyro: SimGyro = Field(SimGyro(), description="The IMU's gyro: the odometry heading when robot.heading is imu "
+                          "(the TurtleBot3's default; a wheel slip turns the robot and the gyro sees it).")
 
 
 class CameraDropout(Strict):

@@ -2,7 +2,8 @@
 
 Why the imperfections: a controller tuned on a perfect unicycle overshoots on the real robot,
 and odometry-based turns only look exact when odometry equals truth. So the true pose
-integrates slipping wheels while odometry integrates what the encoders see.
+integrates slipping wheels while odometry integrates what the encoders see, and its heading what
+the gyro sees when there is one (hal/sim/gyro.py: the TurtleBot3's odometry heading is the IMU's).
 
 Pure-Python floats on purpose: a few scalars per 5 ms substep are far cheaper than numpy.
 """
@@ -14,6 +15,7 @@ import math
 import numpy as np
 
 from hal.sim.config import SimDrive
+from hal.sim.gyro import Gyro
 
 WHEEL_SEPARATION_M = 0.287
 WHEEL_RADIUS_M = 0.033
@@ -39,9 +41,10 @@ def _integrate_arc(x: float, y: float, th: float, v: float, w: float, h: float) 
 
 
 class DifferentialDrive:
-    """Body-velocity commands in, true pose and wheel odometry out."""
+    """Body-velocity commands in, true pose and odometry out (the heading from ``gyro``, or the wheels if None)."""
 
-    def __init__(self, drive: SimDrive, rng: np.random.Generator, start_pose: PoseTuple) -> None:
+    def __init__(self, drive: SimDrive, rng: np.random.Generator, start_pose: PoseTuple,
+                 gyro: Gyro | None = None) -> None:
         self.max_linear = drive.max_linear
         self.max_angular = drive.max_angular
         self.tau = drive.motor_tau_s
@@ -50,6 +53,7 @@ class DifferentialDrive:
         self._normals: list[float] = []
         self._x, self._y, self._th = (float(c) for c in start_pose)
         self._ox = self._oy = self._oth = 0.0
+        self._gyro = gyro
         self._distance = 0.0
         self._cmd_left = self._cmd_right = 0.0
         self._left = self._right = 0.0  # rim speeds the encoders see, m/s
@@ -64,8 +68,11 @@ class DifferentialDrive:
         self.airborne = False
 
     def place(self, pose: PoseTuple) -> None:
-        """Move the robot (lifted and put down elsewhere); the encoders, and so odometry, do not notice."""
-        self._x, self._y, self._th = (float(c) for c in pose)
+        """Move the robot (lifted and put down elsewhere); the encoders do not notice, a gyro sees the turn."""
+        x, y, th = (float(c) for c in pose)
+        if self._gyro is not None:  # carried from one heading to the other, the gyro integrates the turn
+            self._oth += wrap_angle(th - self._th) * self._gyro.scale
+        self._x, self._y, self._th = x, y, th
 
     # ------------------------------------------------------------------ inputs
 
@@ -144,14 +151,17 @@ class DifferentialDrive:
         self._left, self._right = new_l, new_r
         enc_l, enc_r = (old_l + new_l) / 2.0, (old_r + new_r) / 2.0  # mean rim speed over the substep
         v = (enc_l + enc_r) / 2.0
-        w = (enc_r - enc_l) / WHEEL_SEPARATION_M
-        self._ox, self._oy, self._oth = _integrate_arc(self._ox, self._oy, self._oth, v, w, h)
         burst_l, burst_r = self.slip_burst
         true_l = enc_l * (1.0 + self._slip_left + burst_l)
         true_r = enc_r * (1.0 + self._slip_right + burst_r)
-        if self.airborne:
-            return  # wheels in the air: the encoders count, the robot goes nowhere
         tv = (true_l + true_r) / 2.0
         tw = (true_r - true_l) / WHEEL_SEPARATION_M
+        if self._gyro is None:
+            w = (enc_r - enc_l) / WHEEL_SEPARATION_M
+        else:  # wheels in the air spin, the body does not turn
+            w = self._gyro.rate(0.0 if self.airborne else tw, h)
+        self._ox, self._oy, self._oth = _integrate_arc(self._ox, self._oy, self._oth, v, w, h)
+        if self.airborne:
+            return  # wheels in the air: the encoders count, the robot goes nowhere
         self._x, self._y, self._th = _integrate_arc(self._x, self._y, self._th, tv, tw, h)
         self._distance += abs(tv) * h
