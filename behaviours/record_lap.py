@@ -4,7 +4,8 @@ It fills the same run-state fields Perceive does (line, patch tracker, frame age
 mission's own FollowLine and CrossPatch drive the lap; a patch is anything far from floor
 and tape (:class:`perception.lap.LapReader`). The lap is complete when the first patch comes
 round again and has been crossed: ``n_offices + 1`` patches, so the lap's start and end
-overlap and every office has been seen once whole.
+overlap and every office has been seen once whole. The patches are counted as the fit will
+count them (a tracker episode that a flicker dropout split in two is one patch).
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ class RecordLap(MissionBehaviour):
         elif was_on and not state.tracker.on_patch:
             state.event(now, "patch_cleared", episode=state.tracker.episode)
             if state.tracker.episode > self.n_offices and state.finished is None:
-                state.finished = f"calibration lap complete ({state.tracker.episode} patches)"
+                seen = self.reader.patches_seen()
+                if seen > self.n_offices:
+                    state.finished = f"calibration lap complete ({seen} patches)"
         self.feedback_message = f"patches {state.tracker.episode}/{self.n_offices + 1}"
         return py_trees.common.Status.SUCCESS

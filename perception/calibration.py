@@ -52,6 +52,14 @@ TRIM = 0.2
 #: Episodes shorter than this are specks; gaps up to MAX_GAP frames inside one are bridged.
 MIN_EPISODE_FRAMES = 3
 MAX_GAP_FRAMES = 2
+#: A longer dropout of the patch detector, up to this many frames, is bridged too when every reading in
+#: it stays as far from grey as the patch's own: mains flicker beating with the frame rate can hide a
+#: pale patch (random lab 69's blue, 10.5 RGB units from the floor) for several frames running while the
+#: band still reads the patch, and a patch split in two no longer fits the map ...
+MAX_DROPOUT_FRAMES = 6
+#: ... as far from grey: at least this share of the median presence of the detected frames on either side
+#: (floor between two patches reads at or near 0).
+DROPOUT_PRESENCE = 0.75
 #: Laplace pseudo-count of the confusion matrix: no reading is ever impossible.
 ALPHA = 1.0
 #: A patch is labelled consistently when it is this much nearer its own colour's other
@@ -140,12 +148,15 @@ def find_episodes(y: np.ndarray, times: Sequence[float], detected: Sequence[bool
     ``detected``: the patch detector's verdict per frame (:mod:`perception.patches`); where it
     is None, a reading far from floor and tape is patch-like.
     """
-    patchy = np.asarray(presence(y)) >= PRESENCE_THRESHOLD
+    far = np.asarray(presence(y), dtype=np.float64).reshape(-1)
+    patchy = far >= PRESENCE_THRESHOLD
     if detected is not None:
         patchy = np.array([p if d is None else bool(d) for p, d in zip(patchy, detected)], dtype=bool)
     runs: list[list[int]] = []
     for i in np.flatnonzero(patchy):
         if runs and i - runs[-1][1] <= MAX_GAP_FRAMES + 1:
+            runs[-1][1] = int(i)
+        elif runs and i - runs[-1][1] <= MAX_DROPOUT_FRAMES + 1 and _still_on_patch(far, patchy, runs[-1], int(i)):
             runs[-1][1] = int(i)
         else:
             runs.append([int(i), int(i)])
@@ -157,6 +168,18 @@ def find_episodes(y: np.ndarray, times: Sequence[float], detected: Sequence[bool
         ep.colour = np.median(y[list(ep.interior)], axis=0)
         episodes.append(ep)
     return episodes
+
+
+def _still_on_patch(far: np.ndarray, patchy: np.ndarray, run: list[int], nxt: int) -> bool:
+    """Whether the frames between ``run`` and the next patch-like frame ``nxt`` read as far from grey as the
+    patch-like frames on both sides (the run's and those from ``nxt`` on, each up to 15 frames)."""
+    a, b = run
+    before = far[max(a, b - 14) : b + 1][patchy[max(a, b - 14) : b + 1]]
+    after_span = far[nxt : nxt + 15][patchy[nxt : nxt + 15]]
+    if before.size == 0 or after_span.size == 0:
+        return False
+    level = min(float(np.median(before)), float(np.median(after_span)))
+    return level > 0.0 and bool(np.all(far[b + 1 : nxt] >= DROPOUT_PRESENCE * level))
 
 
 def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int, *,

@@ -206,3 +206,53 @@ def test_a_blue_just_off_the_floor_is_read_where_the_patch_covers_the_band() -> 
         assert read(blue, covered=True) == "blue"
         assert read(blue, covered=False) == "nothing"
     assert read([119.28, 127.26, 128.93], covered=True) == "nothing"
+
+
+def _patch_frames(presence_in_gap: float, gap: int) -> tuple[np.ndarray, list[float], list[bool]]:
+    """Normalised readings of floor, a pale patch (the detector dropping it for ``gap`` frames midway), floor."""
+    from perception.normalise import presence
+
+    floor, pale = np.array([1.0, 1.0, 1.0]), np.array([1.0, 1.0, 1.12])  # blue just off the floor
+    assert 0.06 < float(presence(pale)) < 0.10  # below the threshold a reading alone counts as a patch at
+    gap_reading = floor + (pale - floor) * presence_in_gap
+    y = [floor] * 10 + [pale] * 12 + [gap_reading] * gap + [pale] * 12 + [floor] * 10
+    detected = [False] * 10 + [True] * 12 + [False] * gap + [True] * 12 + [False] * 10
+    return np.array(y), [0.05 * i for i in range(len(y))], detected
+
+
+def test_a_flicker_dropout_inside_a_pale_patch_does_not_split_it_for_the_fit() -> None:
+    """Random lab 69 (its blue 10.5 RGB units from the floor) with the gyro's heading: the lab's mains flicker
+    hid office 4's blue from the patch detector for 4 frames running, twice, while the band still read the
+    patch. The fit found three patches there, the lap's labels no longer fitted the map ("the lap does
+    not match the map"), and the lab could not be calibrated. A dropout of up to MAX_DROPOUT_FRAMES whose
+    readings stay as far from grey as the patch is bridged; one that reads floor is not."""
+    from perception.calibration import MAX_DROPOUT_FRAMES, find_episodes
+
+    y, times, detected = _patch_frames(1.0, 4)
+    assert [(e.start, e.end) for e in find_episodes(y, times, detected)] == [(10, 38)]
+    y, times, detected = _patch_frames(0.0, 4)  # floor between two patches
+    assert len(find_episodes(y, times, detected)) == 2
+    y, times, detected = _patch_frames(1.0, MAX_DROPOUT_FRAMES + 1)
+    assert len(find_episodes(y, times, detected)) == 2
+
+
+def test_random_lab_69s_lap_counts_its_flickering_blue_once_and_calibrates(tmp_path: Path) -> None:
+    """The whole lap of random lab 69: its tracker splits office 4's patch (flicker), so it met its 13th
+    episode two offices early and ended there, 11 offices round. The lap now counts patches as the fit
+    does, drives on to the first office again, labels all 13 as the map and the truth do, and measures
+    the spacing from each of the fit's patches (the first tracker episode in it)."""
+    from missions.backends import open_backend
+    from missions.commands import calibrate as cal
+
+    data = yaml.safe_load(MISSION.read_text())
+    data["sim"]["randomize"] = {"seed": 69}
+    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), "random lab 69", base_path=MISSION,
+                                calibration_required=False)
+    frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=69 + 5000))
+    split = [d["episode"] for _, kind, d in lap.state.events if kind == "patch_detected"]
+    assert len(split) > 13  # the tracker's episodes: office 4 more than once
+    result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": "random lab 69", "seed": 5069, "lighting": "random"},
+                      tmp_path / "c.yaml", lap=lap)
+    assert result.calibration.accuracy["labels_match_truth"] == "13/13"
+    spacing = result.data["spacing_m"]
+    assert len(spacing) == 12 and all(0.5 < s < 4.0 for s in spacing)

@@ -183,7 +183,7 @@ def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: 
     path = Path(out) if out is not None else default_output(mission)
     created = time.strftime("%Y-%m-%dT%H:%M:%S")
     data = calibration_data(cal, created=created, source=source, offices=list(mission.colours),
-                            spacing_m=lap_spacing(lap, cal.first_office, mission.n_offices) if lap else None)
+                            spacing_m=lap_spacing(lap, cal, mission.n_offices) if lap else None)
     loaded = mission.colour_spec
     referenced = isinstance(loaded, LoadedCalibration) and Path(loaded.path).resolve() == path.resolve()
     try:
@@ -198,11 +198,26 @@ def save(mission: LoadedMission, cal: Calibration, source: dict[str, Any], out: 
     return CalibrateResult(cal, path, data, referenced, reference, replaced, tracked)
 
 
-def lap_spacing(lap: RunResult, first_office: int, n_offices: int) -> list[float] | None:
+#: A patch the lap's tracker entered belongs to the fit's patch whose frames span its time, give or take this
+#: (the event is stamped on the tick, the frame a little earlier).
+EPISODE_SLACK_S = 0.2
+
+
+def lap_spacing(lap: RunResult, cal: Calibration, n_offices: int) -> list[float] | None:
     """The patch spacing the calibration lap drove (localization.odometry.spacing_m: calibration), from
-    the odometer where each patch began; None without odometry or with another number of patches."""
-    starts = [d["distance_m"] for _, kind, d in lap.state.events if kind == "patch_detected" and "distance_m" in d]
-    return spacing_from_lap(starts, n_offices, first_office)
+    the odometer where each of the fit's patches began (the first tracker episode within it: flicker can
+    split a pale patch's episode); None without odometry or with another number of patches."""
+    starts: list[float] = []
+    taken: set[int] = set()
+    for t, kind, d in lap.state.events:
+        if kind != "patch_detected" or "distance_m" not in d:
+            continue
+        k = next((i for i, ep in enumerate(cal.episodes)
+                  if ep.t0 - EPISODE_SLACK_S <= t <= ep.t1 + EPISODE_SLACK_S), None)
+        if k is not None and k not in taken:
+            taken.add(k)
+            starts.append(d["distance_m"])
+    return spacing_from_lap(starts, n_offices, cal.first_office)
 
 
 def git_tracked(path: Path) -> bool:
