@@ -6,6 +6,7 @@ figures (the lap ratio, the simulator's speed, the fault soak, the sweep's scali
     python benchmarks/run.py --quick      # every section with small counts (about 4 min on 2 idle cores)
     python benchmarks/run.py --ablation-runs 5 --seed-soak 1   # also recoveries switched off (~4 min more)
     python benchmarks/run.py --sections faults --soak 80       # just a longer soak
+    python benchmarks/run.py --sections faults --soak-first 51 # a held-out soak: seeds 51-100, never tuned on
     python benchmarks/run.py --ray auto   # the scaling section also times the sweep on a Ray cluster
     python benchmarks/run.py --readme     # also put the tables into README.md
 
@@ -169,19 +170,20 @@ def plan(args: argparse.Namespace) -> list[Planned]:
                                expected_s=MISSION_S["lab"], kind=("lap_ratio",)))
     if "faults" in args.sections:
         for fault in args.faults or FAULTS:
-            for seed in range(1, n["soak"] + 1):
+            first = getattr(args, "soak_first", 1)
+            for seed in range(first, first + n["soak"]):
                 spec = scenario(fault, seed, MISSION_S["lab"])
                 meta = {"variant": "lab/generated", "fault": fault, "spec": spec}
                 with_fault = {"sim": {"faults": {fault: [spec]}}}
                 out.append(Planned("faults", {**meta, "label": "lab/generated"}, "lab/generated", 0, seed, with_fault,
                                    runs.FAULT, expected_s=MISSION_S["lab"], kind=("faults", "lab/generated")))
-                for label, overrides in ABLATIONS.get(fault, []) if seed <= n["ablation_runs"] else []:
+                for label, overrides in ABLATIONS.get(fault, []) if seed - first < n["ablation_runs"] else []:
                     if args.ablations is not None and label not in args.ablations:
                         continue
                     out.append(Planned("faults", {**meta, "label": f"lab/generated, {label}"}, "lab/generated", 0,
                                        seed, {**overrides, **with_fault}, runs.FAULT, expected_s=MISSION_S["lab"],
                                        kind=("faults", "lab/generated, ablation")))
-            for seed in range(1, n["seed_soak"] + 1):
+            for seed in range(first, first + n["seed_soak"]):
                 spec = scenario(fault, seed, MISSION_S["seed"])
                 out.append(Planned("faults", {"variant": "seed/generated", "label": "seed/generated", "fault": fault,
                                               "spec": spec}, "seed/generated", 0, seed,
@@ -388,6 +390,9 @@ def main(argv: list[str] | None = None) -> int:
                    f"{DEFAULTS['lap_ratio_seeds']})")
     p.add_argument("--soak", type=int, help=f"fault runs per fault for lab.yaml (default {DEFAULTS['soak']}; "
                    f"--quick {QUICK['soak']})")
+    p.add_argument("--soak-first", type=int, default=1,
+                   help="the soak's first seed (default 1; seeds 1-50 have been looked at while tuning: a held-out "
+                   "soak takes fresh ones, e.g. --soak-first 51)")
     p.add_argument("--ablation-runs", type=int, help="of those, how many also run with a recovery switched off "
                    f"(default {DEFAULTS['ablation_runs']})")
     p.add_argument("--faults", nargs="+", choices=FAULTS, help="soak only these faults, in this order (default all)")
