@@ -81,8 +81,8 @@ class CameraDevice(Strict):
     @classmethod
     def _apply_preset(cls, data: Any) -> Any:
         """A preset fills in what is not given; explicit keys (mount keys one by one) win."""
-        if not isinstance(data, dict) or data.get("preset") not in CAMERA_PRESETS:
-            return data
+        if not isinstance(data, dict) or not isinstance(data.get("preset"), str) or data["preset"] not in CAMERA_PRESETS:
+            return data  # not a preset's name (a list, say): the field's own validation says what was expected
         preset = CAMERA_PRESETS[data["preset"]]
         merged = {**{k: v for k, v in preset.items() if k != "mount"}, **data}
         if "mount" in preset:

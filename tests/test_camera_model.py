@@ -28,7 +28,7 @@ from hal.sim.worlds import build_world
 from missions.backends import open_backend
 from missions.compiler import compile_mission
 from missions.errors import MissionError
-from missions.loader import load_mission
+from missions.loader import load_mission, load_mission_text
 from missions.runner import run_mission
 from perception.colour import read_floor
 from perception.config import Band, ColourReading
@@ -55,6 +55,22 @@ def test_presets_fill_in_what_is_not_given_and_explicit_keys_win() -> None:
     assert course.hfov_deg == 86.0 and course.mount.pitch_deg == 90.0
     assert CameraDevice(preset="picam-v2", hfov_deg=60.0).hfov_deg == 60.0
     assert vfov_deg(640, 480, 62.2) == pytest.approx(48.8, abs=0.2)  # the 4:3 full field: the sensor's 48.8
+
+
+@pytest.mark.parametrize("preset", [["lol", "lol"], {"name": "picam-v2"}, 3])
+def test_a_preset_that_is_not_a_name_is_a_located_error_not_a_traceback(preset: object) -> None:
+    """The mission fuzzer's find: a list for robot.camera.preset reached the preset table's lookup
+    (``list in dict``: TypeError, a traceback) before the field's validation could say what it wants."""
+    data = yaml.safe_load((ROOT / "missions" / "lab.yaml").read_text())
+    data["robot"]["camera"]["preset"] = preset
+    text = yaml.safe_dump(data, sort_keys=False)
+    with pytest.raises(MissionError) as info:
+        load_mission_text(text, "lab.yaml", base_path=ROOT / "missions" / "lab.yaml")
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if t.strip().startswith("preset:"))
+    message = str(info.value)
+    where = re.match(r"lab\.yaml:(\d+):\d+: robot\.camera\.preset: ", message)
+    assert where and int(where.group(1)) in (line, line + 1), message  # the key's line, or its value's below it
+    assert "picam-v2" in message and "course-sim" in message  # what would have been accepted
 
 
 def test_the_simulator_renders_the_robot_camera(tmp_path: Path) -> None:
