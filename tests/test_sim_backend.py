@@ -351,3 +351,12 @@ def test_coarse_warp_and_upsampling_matches_a_full_resolution_warp() -> None:
     full = np.array(renderer.render(pose, (1.0, 1.0, 1.0), None, 0), dtype=int)
     assert np.abs(coarse - full).mean() < 1.0
     assert np.abs(coarse - full).max() < 40
+
+
+def test_the_simulated_heading_is_the_robots_own_source() -> None:
+    """robot.heading where the backend table gives the robot an IMU; the wheels on bare XM430s (dynamixel)."""
+    from hal.config import RobotSpec
+    from hal.sim.backend import odometry_heading
+
+    assert [odometry_heading(RobotSpec(backend=b)) for b in ("sim", "turtlebot", "dynamixel")] == ["imu", "imu", "wheels"]
+    assert odometry_heading(RobotSpec(backend="turtlebot", heading="wheels")) == "wheels"

@@ -14,7 +14,7 @@ from typing import Callable, Literal
 import cv2
 import numpy as np
 
-from hal.backends import BuildRequest
+from hal.backends import IMU, BuildRequest, backends
 from hal.base import Backend, Frame, GroundTruth, Imu, Odometry, Pose
 from hal.config import RobotSpec
 from hal.errors import BackendError
@@ -385,6 +385,8 @@ def build(request: BuildRequest) -> SimBackend:
 
 
 def odometry_heading(robot: RobotSpec) -> Literal["imu", "wheels"]:
-    """The heading source of the robot the mission describes: ``robot.heading`` on a TurtleBot3 (its OpenCR
-    has the IMU), the wheels on bare XM430s (the dynamixel backend has no IMU)."""
-    return "wheels" if robot.backend == "dynamixel" else robot.heading
+    """The heading source of the robot the mission describes: ``robot.heading`` where its backend has an IMU
+    (the TurtleBot3's OpenCR, the simulator), the wheels where the backend table says it has none (bare
+    XM430s: dynamixel)."""
+    entry = backends().get(robot.backend)
+    return robot.heading if entry is None or entry.has(IMU) else "wheels"
