@@ -169,8 +169,8 @@ def plan(args: argparse.Namespace) -> list[Planned]:
                                runner="benchmarks.lap_ratio:measure",
                                expected_s=MISSION_S["lab"], kind=("lap_ratio",)))
     if "faults" in args.sections:
+        first = getattr(args, "soak_first", 1)
         for fault in args.faults or FAULTS:
-            first = getattr(args, "soak_first", 1)
             for seed in range(first, first + n["soak"]):
                 spec = scenario(fault, seed, MISSION_S["lab"])
                 meta = {"variant": "lab/generated", "fault": fault, "spec": spec}

@@ -58,8 +58,9 @@ MAX_GAP_FRAMES = 2
 #: band still reads the patch, and a patch split in two no longer fits the map ...
 MAX_DROPOUT_FRAMES = 6
 #: ... as far from grey: at least this share of the median presence of the detected frames on either side
-#: (floor between two patches reads at or near 0).
+#: (floor between two patches reads at or near 0), over at most this many frames each side.
 DROPOUT_PRESENCE = 0.75
+DROPOUT_CONTEXT_FRAMES = 15
 #: Laplace pseudo-count of the confusion matrix: no reading is ever impossible.
 ALPHA = 1.0
 #: A patch is labelled consistently when it is this much nearer its own colour's other
@@ -170,15 +171,22 @@ def find_episodes(y: np.ndarray, times: Sequence[float], detected: Sequence[bool
     return episodes
 
 
+def lap_episodes(frames: Sequence[LapFrame], y: np.ndarray | None = None) -> list[Episode]:
+    """The lap's patches as the fit finds them (``y``: the frames' :func:`normalised_readings`, if made)."""
+    y = normalised_readings(frames) if y is None else y
+    return find_episodes(y, [f.t for f in frames], [f.patch for f in frames])
+
+
 def _still_on_patch(far: np.ndarray, patchy: np.ndarray, run: list[int], nxt: int) -> bool:
     """Whether the frames between ``run`` and the next patch-like frame ``nxt`` read as far from grey as the
-    patch-like frames on both sides (the run's and those from ``nxt`` on, each up to 15 frames)."""
+    patch-like frames on both sides (the run's last and those from ``nxt`` on, DROPOUT_CONTEXT_FRAMES each)."""
     a, b = run
-    before = far[max(a, b - 14) : b + 1][patchy[max(a, b - 14) : b + 1]]
-    after_span = far[nxt : nxt + 15][patchy[nxt : nxt + 15]]
-    if before.size == 0 or after_span.size == 0:
+    before = slice(max(a, b + 1 - DROPOUT_CONTEXT_FRAMES), b + 1)
+    after = slice(nxt, nxt + DROPOUT_CONTEXT_FRAMES)
+    near_before, near_after = far[before][patchy[before]], far[after][patchy[after]]
+    if near_before.size == 0 or near_after.size == 0:
         return False
-    level = min(float(np.median(before)), float(np.median(after_span)))
+    level = min(float(np.median(near_before)), float(np.median(near_after)))
     return level > 0.0 and bool(np.all(far[b + 1 : nxt] >= DROPOUT_PRESENCE * level))
 
 
@@ -502,8 +510,7 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     """The whole fit. ``readings`` and ``enter_frames`` are the mission's double-check and
     patch-entry settings, so the confusion matrix describes the readings the runner takes."""
     y = normalised_readings(frames)
-    detected = [f.patch for f in frames]
-    episodes = find_episodes(y, [f.t for f in frames], detected)
+    episodes = lap_episodes(frames, y)
     floor = np.median([f.floor for f in frames], axis=0)
     line = np.median([f.line for f in frames], axis=0)
     tape_ratio = line / np.maximum(floor - line, MIN_SPAN)
@@ -525,7 +532,7 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     decider = ColourDecider(ColourModel(classes, floor, line, SPREAD, gate, MARGIN, 1.0, BRIGHTNESS))
     decisions = [decider.decide(v, on_patch=f.patch, flicker=k, covered=f.covered, plain=g)
                  for v, f, (k, g) in zip(y, frames, meters)]
-    patchy = [c for c, d in zip(decisions, detected) if (c.presence >= PRESENCE_THRESHOLD if d is None else d)]
+    patchy = [c for c, f in zip(decisions, frames) if (c.presence >= PRESENCE_THRESHOLD if f.patch is None else f.patch)]
     read_share = sum(d.colour != NOTHING for d in patchy) / len(patchy) if patchy else 1.0
     model = ColourModel(classes, floor, line, SPREAD, gate, MARGIN, read_share, BRIGHTNESS)
     counts = confusion_counts(episodes, decisions, names, readings, enter_frames)

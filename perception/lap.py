@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.calibration import LapFrame, find_episodes, normalised_readings
+from perception.calibration import LapFrame, lap_episodes
 from perception.colour import NOTHING, read_colour
 from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, detect_line
@@ -54,9 +54,6 @@ class LapReader:
         return PATCH if patchy else NOTHING
 
     def patches_seen(self) -> int:
-        """How many patches the fit will find in the frames so far (:func:`perception.calibration.find_episodes`):
+        """How many patches the fit will find in the frames so far (:func:`perception.calibration.lap_episodes`):
         a pale patch under flicker can end and start the tracker's episode again mid-patch, which the fit bridges."""
-        if not self.frames:
-            return 0
-        return len(find_episodes(normalised_readings(self.frames), [f.t for f in self.frames],
-                                 [f.patch for f in self.frames]))
+        return len(lap_episodes(self.frames)) if self.frames else 0
