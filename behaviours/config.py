@@ -44,6 +44,11 @@ class LineSearch(Strict):
         0.5, description="Last, drive this far straight on from where the line was last seen (a longer gap); "
         "where the tape bent (lost_line.follow_bend), along its arc."
     )
+    sweep_ahead_m: NonNegative = Field(
+        0.3, description="Where the tape ran straight, that drive on stops this far on (from where the search "
+        "began) to sweep, sweep_deg each way, before going on: a gap where a straight meets a curve hides the "
+        "turn, and the tape past it lies off to one side, out of view straight on. 0: no sweep on the way."
+    )
 
 
 class LostLine(Strict):

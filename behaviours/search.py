@@ -14,7 +14,10 @@ was not recognised): the next search drives straight on past the place instead, 
 line as the robot followed it before its first search there (the sweep that found the tape may
 have left the robot pointing across it), or, where the tape was bending when the line was first
 lost there, along the arc it bent along (a gap in a corner: straight on, the camera leaves the
-arc within 0.2 m). Driving on past the
+arc within 0.2 m). Where it ran straight, that drive on stops part way (``sweep_ahead_m``) and
+sweeps there, looking across the whole image: a gap where a straight meets a curve hides the turn,
+and the tape past it lies off to one side, beyond the camera's view straight on (held-out gap seeds
+71 and 89: 0.34 m on and 0.11 m aside, turned 35 degrees). Driving on past the
 place is driving along the loop: a patch seen on the way is read (a gap may reach from one
 patch to the next, hiding all the tape between them). If that finds nothing either, or the
 line is lost there a third time, the robot stops and the mission fails rather than wander off
@@ -58,6 +61,9 @@ REPEAT_WITHIN_S = 30.0
 #: Where the line band shows no tape, the search also looks at the image's far edge (this band of rows):
 #: turning in place, the line band near the bottom reaches tape about 0.12 m from the axle, the far edge 0.21 m.
 FAR_BAND = Band(rows=[0.0, 0.15])
+#: Turning in place, the search also looks between the far edge and the line band (far to near): tape
+#: past a gap where a straight meets a curve can lie 0.13-0.17 m from the axle, seen by neither band.
+SWEEP_BANDS = (Band(rows=[0.15, 0.4]), Band(rows=[0.4, 0.8]))
 #: A sighting counts only with the robot turned at most this much past the sweep from the search's heading:
 #: creeping towards tape at the image's edge can turn the robot round onto the loop behind it.
 REACH_MARGIN_RAD = math.radians(15.0)
@@ -118,6 +124,7 @@ class SearchLine(MissionBehaviour):
         super().__init__(name)
         self.cfg = cfg
         self._far = line.model_copy(update={"band": FAR_BAND}) if line is not None else None
+        self._sweep_bands = [line.model_copy(update={"band": band}) for band in SWEEP_BANDS] if line is not None else []
         self._legs: list[tuple[str, float]] = []
         self._planned: list[str] = []  # this search's legs as it started them (its failure says what it did)
         self._origin: tuple[float, float] = (0.0, 0.0)
@@ -127,6 +134,7 @@ class SearchLine(MissionBehaviour):
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
         self._drove_to_far = False  # this search turned its back leg into driving on to tape seen far ahead
         self._far_seen: tuple[int, float | None] = (-1, None)  # the frame the far edge was last read on, and what it showed
+        self._between: tuple[float | None] | None = None  # what SWEEP_BANDS showed on that frame (None: not read)
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
@@ -171,7 +179,7 @@ class SearchLine(MissionBehaviour):
         else:  # what was found last time leads nowhere (a gap, a patch not recognised): go on past it,
             # along the line as it was followed before this place's first search, not the way the sweep
             # that found it left the robot pointing (a wide tape is "found" well before the robot is along it)
-            self._legs = [("ahead", self.cfg.ahead_m)]
+            self._legs = self._ahead_legs()
             if self._along is not None:
                 self._heading = self._along
         state.searching = self._legs[0][0] != "ahead"
@@ -199,6 +207,16 @@ class SearchLine(MissionBehaviour):
         return [("back", max(0.0, min(back, self.cfg.back_up_m))), ("turn", side * sweep), ("turn", -side * sweep),
                 ("turn", 0.0)]
 
+    def _ahead_legs(self) -> list[tuple[str, float]]:
+        """Straight on past the place; where the tape ran straight, with a sweep on the way (sweep_ahead_m)."""
+        ahead, at = self.cfg.ahead_m, self.cfg.sweep_ahead_m
+        if self._bend is not None or not 0.0 < at < ahead:
+            return [("ahead", ahead)]  # in a corner the arc leads on to the tape
+        seen = self.state.line_seen
+        side = 1.0 if seen is None or seen.position_px <= seen.image_width / 2.0 else -1.0
+        sweep = math.radians(self.cfg.sweep_deg)
+        return [("ahead", at), ("turn", side * sweep), ("turn", -side * sweep), ("turn", 0.0), ("ahead", ahead - at)]
+
     def _start_leg(self, x: float, y: float, heading: float | None = None) -> None:
         self._origin = (x, y)
         if heading is not None:
@@ -215,7 +233,7 @@ class SearchLine(MissionBehaviour):
         if not within:
             offset = None  # turned past the sweep (creeping round): tape there is the loop behind, not ahead
         leg = self._legs[0][0] if self._legs else None
-        far = self._far_offset() if offset is None else None
+        far = self._far_offset(sweeping=leg == "turn") if offset is None else None
         if far is not None and leg == "back":  # tape ahead, past a gap: drive on to it instead (once)
             if abs(far) <= CENTRED and not self._drove_to_far:
                 self._drove_to_far = True
@@ -265,7 +283,8 @@ class SearchLine(MissionBehaviour):
             self._legs.pop(0)
             self._start_leg(odo.x, odo.y)
         if self._repeats:
-            return self._fail(f"line lost at the same place again and not found {self.cfg.ahead_m:g} m further on")
+            swept = f", sweeping {self.cfg.sweep_deg:g} deg each way on the way" if "turn" in self._planned else ""
+            return self._fail(f"line lost at the same place again and not found {self.cfg.ahead_m:g} m further on{swept}")
         drove_on = f" and drove {self.cfg.ahead_m:g} m on" if "ahead" in self._planned else ""  # off a patch
         return self._fail(f"line lost and not found: backed up to where it was last seen and swept "
                           f"{self.cfg.sweep_deg:g} deg each way{drove_on}")
@@ -275,16 +294,23 @@ class SearchLine(MissionBehaviour):
         """How far from the search's heading a sighting still counts (rad): the sweep and a margin."""
         return math.radians(self.cfg.sweep_deg) + REACH_MARGIN_RAD
 
-    def _far_offset(self) -> float | None:
-        """Where tape shows along the image's far edge (FAR_BAND), as in :meth:`_line_offset`: read once
-        per frame and held until the next, as the line band's sighting is (a camera slower than the tick
-        would otherwise have the robot creep on one tick and turn in place on the next)."""
+    def _far_offset(self, sweeping: bool = False) -> float | None:
+        """Where tape shows along the image's far edge (FAR_BAND), as in :meth:`_line_offset`, and while
+        ``sweeping`` also nearer (SWEEP_BANDS, far to near): read once per frame and held until the next,
+        as the line band's sighting is (a camera slower than the tick would otherwise have the robot creep
+        on one tick and turn in place on the next)."""
         frame = self.state.frame
         if self._far is None or frame is None:
             return None
         if self._far_seen[0] != frame.seq:
             self._far_seen = (frame.seq, _offset(detect_line(frame.image, self._far), frame.image.shape[1]))
-        return self._far_seen[1]
+            self._between = None
+        if self._far_seen[1] is not None or not sweeping:
+            return self._far_seen[1]
+        if self._between is None:
+            found = (_offset(detect_line(frame.image, band), frame.image.shape[1]) for band in self._sweep_bands)
+            self._between = (next((o for o in found if o is not None), None),)
+        return self._between[0]
 
     def _line_offset(self) -> float | None:
         """Where the line band shows the tape (see :func:`_offset`)."""

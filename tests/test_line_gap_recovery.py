@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from test_faults import assert_recovered, events
+from test_faults import assert_failed_cleanly, assert_recovered, events
 from test_faults import run_lab as run_lab_with
 
 from hal.sim.backend import SimBackend
@@ -63,3 +63,24 @@ def test_tape_seen_far_ahead_while_backing_up_is_driven_to_not_shuttled_at() -> 
     assert len(searches) == 1 and searches[0][1]["repeat"] == 0
     started, done = searches[0][0], events(result, "search_done")[0]
     assert done[1]["found"] is True and done[0] - started < 10.0  # seconds, not the 80 s of shuttling
+
+
+def test_a_gap_where_a_straight_meets_a_corner_is_found_by_sweeping_on_the_way() -> None:
+    """Held-out soak seed 71: 0.37 m missing where the straight after office 3 runs into the corner, so the
+    tape past the gap lies 0.34 m on and 0.11 m aside, turned 35 degrees. The tape was straight where the
+    line was lost (no bend to drive along); driving 0.5 m straight on passed beside the tape's end out of
+    view, and the mission failed. The drive on now stops part way to sweep, looking across the whole image."""
+    gap = {"after_office": 3, "at": 0.513, "length_m": 0.368}
+    result, hal = run_lab(gap, seed=71, targets=[4])
+    assert_recovered(result, hal)
+    repeat = [data for _, data in events(result, "search_started") if data["repeat"] == 1]
+    assert repeat and repeat[0]["legs"] == ["ahead", "turn", "turn", "turn", "ahead"]
+    assert events(result, "search_done")[-1][1]["found"] is True
+
+
+def test_without_the_sweep_on_the_way_that_gap_still_fails_cleanly() -> None:
+    """The control: ``sweep_ahead_m: 0`` drives straight on as before and fails, stopped, with no false delivery."""
+    gap = {"after_office": 3, "at": 0.513, "length_m": 0.368}
+    search = {"line_following": {"lost_line": {"search": {"sweep_ahead_m": 0}}}}
+    result, hal = run_lab_with({"line_gaps": [gap]}, search, targets=[4], seed=71)
+    assert_failed_cleanly(result, hal, "not found 0.5 m further on")

@@ -1,0 +1,113 @@
+"""Corner gaps: the soak's tape gaps that end where the tape has turned off the straight it left.
+
+    python benchmarks/corner_gaps.py                        # tuning seeds 1000-1999, held out 2000-2999
+    python benchmarks/corner_gaps.py --tuning 1000-1199 --held-out 0-0 --workers 2
+
+The line_gaps soak (benchmarks/suite/faults.py) draws a gap anywhere between two offices, 0.05-0.4 m
+long. Most lie on a straight or inside a corner and are easy; the hard ones begin on a straight and end
+in the corner that follows, so the tape past the gap lies off to one side, turned, with no bend to
+follow where the line was lost. About 7% of the soak's draws are such gaps (the far end 0.07 m or more
+off the tangent at the near end), 3-4 in a 50-run soak: too few to tell a fix from luck. This draws the
+soak's own scenarios over many seeds and runs only those. The held-out seeds are not looked at while
+tuning. Results go to benchmarks/results/corner_gaps.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.suite import runs  # noqa: E402
+from benchmarks.suite.faults import scenario  # noqa: E402
+from hal.sim.faults import between, point_at  # noqa: E402
+from missions.backends import sim_world  # noqa: E402
+from missions.commands.sweep import Task, execute  # noqa: E402
+from missions.loader import load_mission  # noqa: E402
+from missions.testing.rig import deep_merge  # noqa: E402
+
+LAB = ROOT / "missions" / "lab.yaml"
+#: The soak's mission length for lab.yaml (benchmarks/run.py MISSION_S): it only sets fault times.
+MISSION_S = 72.0
+#: A gap is a corner gap when its far end lies at least this far off the tangent at its near end (m).
+MIN_ASIDE_M = 0.07
+MAX_TIME_S = 200.0
+
+
+def seeds(text: str) -> range:
+    a, b = text.split("-")
+    return range(int(a), int(b) + 1)
+
+
+def aside_m(world: Any, gap: dict[str, Any]) -> float:
+    """How far the gap's far end lies off the tangent at its near end (left positive)."""
+    s = between(world, gap["after_office"], gap["at"])
+    x0, y0, heading = point_at(world, s - gap["length_m"] / 2)
+    x1, y1, _ = point_at(world, s + gap["length_m"] / 2)
+    return -(x1 - x0) * math.sin(heading) + (y1 - y0) * math.cos(heading)
+
+
+def corner_gaps(world: Any, drawn: range) -> list[tuple[int, dict[str, Any]]]:
+    out = []
+    for seed in drawn:
+        gap = scenario("line_gaps", seed, MISSION_S)
+        if abs(aside_m(world, gap)) >= MIN_ASIDE_M:
+            out.append((seed, gap))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tuning", default="1000-1999", help="soak seeds drawn for the tuning set")
+    p.add_argument("--held-out", default="2000-2999", help="soak seeds drawn for the held-out set")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "corner_gaps.json"))
+    args = p.parse_args(argv)
+    mission = load_mission(LAB)
+    world = sim_world(mission)
+    base = yaml.safe_load(LAB.read_text())
+    sets = {"tuning": corner_gaps(world, seeds(args.tuning)), "held_out": corner_gaps(world, seeds(args.held_out))}
+    planned = [(name, seed, gap) for name, items in sets.items() for seed, gap in items]
+    tasks = [Task(i, yaml.safe_dump(deep_merge(base, {"sim": {"faults": {"line_gaps": [gap]}}}), sort_keys=False),
+                  str(LAB), seed, MAX_TIME_S, runs.FAULT) for i, (_, seed, gap) in enumerate(planned)]
+    t0 = time.monotonic()
+    done = [0]
+
+    def seen(_: dict[str, Any]) -> None:
+        done[0] += 1
+        print(f"[{time.monotonic() - t0:6.0f} s] corner gaps: {done[0]}/{len(tasks)}", file=sys.stderr, flush=True)
+
+    results = execute(tasks, workers=args.workers, on_result=seen)
+    rows = [{"set": name, "seed": seed, "spec": gap, "aside_m": round(aside_m(world, gap), 3),
+             **r.get("row", {"outcome": "error", "reason": r.get("mission_error", "")})}
+            for (name, seed, gap), r in zip(planned, results)]
+    summary = {}
+    for name in sets:
+        mine = [r for r in rows if r["set"] == name]
+        summary[name] = {"seeds": getattr(args, name), "runs": len(mine),
+                         "recovered": sum(bool(r.get("recovered")) for r in mine),
+                         "unsafe": sum(not (r.get("recovered") or r.get("failed_cleanly")) for r in mine),
+                         "failed": [r["seed"] for r in mine if not r.get("recovered")]}
+        s = summary[name]
+        print(f"{name} (soak seeds {s['seeds']}): {s['recovered']}/{s['runs']} recovered, {s['unsafe']} unsafe; "
+              f"failed {s['failed']}")
+    out = {"date": datetime.date.today().isoformat(), "machine": f"{platform.machine()} {platform.processor()}",
+           "command": "python benchmarks/corner_gaps.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+           "wall_s": round(time.monotonic() - t0, 1), "summary": summary, "rows": rows}
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
