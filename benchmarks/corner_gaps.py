@@ -29,17 +29,17 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.suite import runs  # noqa: E402
-from benchmarks.suite.faults import scenario  # noqa: E402
-from hal.sim.faults import between, point_at  # noqa: E402
-from missions.backends import sim_world  # noqa: E402
-from missions.commands.sweep import Task, execute  # noqa: E402
-from missions.loader import load_mission  # noqa: E402
-from missions.testing.rig import deep_merge  # noqa: E402
+from benchmarks.suite import runs
+from benchmarks.suite.faults import scenario
+from hal.sim.faults import between, point_at
+from missions.backends import sim_world
+from missions.commands.sweep import Task, execute
+from missions.loader import load_mission
+from missions.testing.rig import deep_merge
 
 LAB = ROOT / "missions" / "lab.yaml"
-#: The soak's mission length for lab.yaml (benchmarks/run.py MISSION_S): it only sets fault times.
-MISSION_S = 72.0
+#: The soak's mission length for lab.yaml (benchmarks/run.py MISSION_S); a gap's draw does not use it.
+MISSION_S = 48.5
 #: A gap is a corner gap when its far end lies at least this far off the tangent at its near end (m).
 MIN_ASIDE_M = 0.07
 MAX_TIME_S = 200.0

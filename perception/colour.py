@@ -49,6 +49,12 @@ MIN_FLOOR_FRACTION = 0.2
 TIGHT_SIGMAS = 2.5
 #: Guard against a dark (or zero) floor reading blowing up the gains.
 _MIN_FLOOR_LEVEL = 1.0
+#: A floor reading this far (relative) from the tracked floor is a light step: follow fast ...
+STEP_CHANGE = 0.12
+#: ... at this tracking rate (per reading) ...
+STEP_RATE = 0.5
+#: ... for this many readings from the step (the nearest classifier: its last 12% not at the slow rate).
+STEP_READINGS = 8
 
 
 def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
@@ -166,14 +172,25 @@ class NearestClassifier:
         self._candidates = [*self._names, NOTHING]  # the floor-to-line segment is the last candidate
         self._refs = np.array([ref.rgb for ref in spec.classes.values()], dtype=np.float64)
         self.floor_seen = self._floor_ref.copy()
+        self._fast = 0  # readings still to follow at STEP_RATE after a light step
         self.last: Classification | None = None
 
     def observe_floor(self, rgb: np.ndarray | None) -> None:
-        """Move the tracked floor colour towards a floor reading (EMA); None is ignored."""
+        """Move the tracked floor colour towards a floor reading (EMA); None is ignored. A reading
+        STEP_CHANGE or more from the tracked floor is a light step, followed at STEP_RATE for STEP_READINGS
+        readings (to within 0.5%, not just to within STEP_CHANGE): at the slow
+        rate, halved light took 3 s to follow, and an orange patch met 2.9 s after the step read 8%
+        too dark, beyond max_distance (lighting-step soak seed 11: delivered a lap late)."""
         if rgb is None or not self.spec.track_floor:
             return
+        rgb = np.asarray(rgb, dtype=np.float64)
         rate = self.spec.floor_tracking_rate
-        self.floor_seen = (1.0 - rate) * self.floor_seen + rate * np.asarray(rgb, dtype=np.float64)
+        if float(np.max(np.abs(rgb - self.floor_seen) / np.maximum(self.floor_seen, _MIN_FLOOR_LEVEL))) > STEP_CHANGE:
+            self._fast = STEP_READINGS
+        if self._fast > 0:
+            self._fast -= 1
+            rate = max(rate, STEP_RATE)
+        self.floor_seen = (1.0 - rate) * self.floor_seen + rate * rgb
 
     def adapt(self, image: np.ndarray, reading: ColourReading, line_cfg: LineDetector, line: LineObservation) -> None:
         """A frame with no patch in view: follow the floor colour (the band's bright grey pixels;

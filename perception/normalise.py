@@ -19,17 +19,13 @@ import math
 
 import numpy as np
 
-from perception.colour import read_floor
+from perception.colour import STEP_CHANGE, STEP_RATE, read_floor
 from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, sampled_rows
 
 #: Floor and line must differ by at least this much (grey levels) in a channel, else the
 #: channel's span is clamped here so that noise is not blown up.
 MIN_SPAN = 8.0
-#: A floor reading this far (relative) from the tracked floor is a light step: follow fast.
-STEP_CHANGE = 0.12
-#: Tracking rate after a light step (per reading).
-STEP_RATE = 0.5
 #: When no pixel looks like the tracked floor, a new floor is taken only after this many
 #: frames in a row agree (to within STEP_STEADY, relative): a light step stays, a patch
 #: edge sweeping through the band does not.

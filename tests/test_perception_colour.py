@@ -247,3 +247,22 @@ def test_read_floor_follows_dim_light() -> None:
 
 def test_read_floor_is_none_on_a_patch() -> None:
     assert read_floor(noisy([30, 60, 160], (H, W)), READING) is None
+
+
+def test_nearest_follows_a_sudden_light_step_within_a_few_readings() -> None:
+    """Halved light: at the slow rate (0.05 per reading) the floor took 3 s to follow and a patch met
+    2.9 s after the step still read too dark for its class (lighting-step soak seed 11). A reading
+    STEP_CHANGE or more off the tracked floor is a step, followed at STEP_RATE."""
+    clf = nearest(floor_tracking_rate=0.05)
+    light = np.array([0.50, 0.46, 0.47])
+    for _ in range(8):
+        clf.observe_floor(np.array(FLOOR) * light)
+    assert np.allclose(clf.floor_seen, np.array(FLOOR) * light, rtol=0.01)
+    assert [clf.classify(np.array(v) * light) for v in REFS.values()] == list(REFS)
+
+
+def test_nearest_follows_slow_drift_at_its_own_rate() -> None:
+    """A change below STEP_CHANGE is drift (or noise): one reading moves the floor by the EMA rate only."""
+    clf = nearest(floor_tracking_rate=0.05)
+    clf.observe_floor(np.array(FLOOR) * 0.95)
+    assert np.allclose(clf.floor_seen, np.array(FLOOR) * (1.0 - 0.05 * 0.05))
