@@ -27,10 +27,14 @@ from perception.line import LineObservation, sampled_rows
 #: channel's span is clamped here so that noise is not blown up.
 MIN_SPAN = 8.0
 #: When no pixel looks like the tracked floor, a new floor is taken only after this many
-#: frames in a row agree (to within STEP_STEADY, relative): a light step stays, a patch
-#: edge sweeping through the band does not.
+#: frames in a row agree: a light step stays, a patch edge sweeping through the band does not.
+#: They agree when the mean of the newer half is within STEP_STEADY (relative) of the older
+#: half's (no trend), and no reading is more than STEP_SPREAD from another: mains flicker makes
+#: frames alternate by up to 2 x MAX_FLICKER (perception/calibrated.py), which no 3% spread allows,
+#: so under fluorescent tubes a light step was never followed (lab_calibrated.yaml, a 0.64 step).
 STEP_FRAMES = 8
 STEP_STEADY = 0.03
+STEP_SPREAD = 0.3
 #: Floor pixels: grey level within this factor of the tracked floor's (vignetting, drift) ...
 FLOOR_GREY_RANGE = (0.75, 1.5)
 #: ... and chromaticity (R/G and B/G) within this of the tracked floor's (patches differ).
@@ -236,9 +240,12 @@ class Background:
             return
         # No pixel looks like the floor we follow: the light changed, or a patch is coming
         # into view. Only a change that stays put for STEP_FRAMES frames is the light.
-        step = self._steady_change(read_floor(image, reading, balance=line.found))  # tape in view: no patch
-        if step is not None:
-            step = read_floor_like(image, reading, step)  # the same pixels as every other floor reading
+        candidate = read_floor(image, reading, balance=line.found)  # tape in view: no patch
+        step = self._steady_change(candidate)
+        if step is not None and candidate is not None:
+            like = read_floor_like(image, reading, step)  # the same pixels as every other floor reading ...
+            # ... scaled from this frame's light to the frames' mean (mains flicker: frames alternate)
+            step = None if like is None else like * step / np.maximum(candidate, 1.0)
         if step is not None:
             if self.floor_readings and self.line_readings:  # the tape dims with the floor, channel by channel
                 self.line = self.line * step / np.maximum(self.floor, 1.0)
@@ -264,9 +271,13 @@ class Background:
             return None
         recent = np.array(self._unmatched[-STEP_FRAMES:])
         del self._unmatched[:-STEP_FRAMES]
-        mean = recent.mean(axis=0)
-        if float(np.max((recent.max(axis=0) - recent.min(axis=0)) / np.maximum(mean, 1.0))) > STEP_STEADY:
+        mean = np.maximum(recent.mean(axis=0), 1.0)
+        half = STEP_FRAMES // 2
+        trend = np.abs(recent[half:].mean(axis=0) - recent[:half].mean(axis=0)) / mean
+        spread = (recent.max(axis=0) - recent.min(axis=0)) / mean
+        if float(np.max(trend)) > STEP_STEADY or float(np.max(spread)) > STEP_SPREAD:
             return None  # still changing: a patch edge sweeping through the band
+        mean = recent.mean(axis=0)
         self._unmatched.clear()
         return mean
 

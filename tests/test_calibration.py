@@ -385,3 +385,28 @@ def test_a_light_step_is_followed_once_it_has_lasted(tracker) -> None:
         observe(frame(FLOOR * dim, TAPE * dim))
     assert np.allclose(bg.floor, FLOOR * dim, rtol=0.02) and np.allclose(bg.line, TAPE * dim, rtol=0.05)
     assert bg.steps >= 1
+
+
+def test_a_light_step_under_flickering_tubes_is_followed(tracker) -> None:
+    """Fluorescent tubes: frames alternate 6% brighter and darker. The step's frames then never agreed
+    to within 3%, so the floor stayed at the light before the step for good (lab_calibrated.yaml with a
+    0.64 step: office 4 met 5 s later read as nothing, delivered a lap late). No trend between the
+    two halves of the frames is what tells a step from a patch edge sweeping through."""
+    bg, observe = tracker
+    observe(frame(FLOOR, TAPE))
+    dim = np.array([0.64, 0.65, 0.66])
+    for k in range(2 * STEP_FRAMES):
+        flicker = 1.06 if k % 2 else 0.94
+        observe(frame(FLOOR * dim * flicker, TAPE * dim * flicker))
+    assert np.allclose(bg.floor, FLOOR * dim, rtol=0.03) and bg.steps >= 1
+
+
+def test_a_patch_edge_sweeping_through_under_flicker_does_not_move_the_floor(tracker) -> None:
+    """The control: with flicker on top, the patch edge (a trend) is still no step."""
+    bg, observe = tracker
+    observe(frame(FLOOR, TAPE))
+    blue = np.array(TRUE["blue"]) * (FLOOR - TAPE) + TAPE
+    for k, rows in enumerate(range(170, 320, 10)):
+        flicker = 1.06 if k % 2 else 0.94
+        observe(frame(FLOOR * flicker, TAPE * flicker, rows, blue * flicker))
+    assert np.allclose(bg.floor, FLOOR, rtol=0.07)

@@ -1,0 +1,98 @@
+"""Sudden light steps on the calibrated lab (missions/lab_calibrated.yaml: fluorescent tubes, 100 Hz flicker).
+
+    python benchmarks/calibrated_light_steps.py                      # tuning seeds 1-20, held out 21-100
+    python benchmarks/calibrated_light_steps.py --tuning 1-5 --held-out 6-10
+
+The fault soak (benchmarks/run.py) runs lab.yaml, whose nearest-colour classifier and steady light
+never exercise the calibrated path: colours from `mission calibrate`, followed by
+perception.normalise.Background, under flickering tubes. This draws the soak's own lighting_steps
+scenarios (benchmarks/suite/faults.py) onto that mission. A run is on time when it delivers every
+target no later than ON_TIME x the run without a fault (a delivery a lap late is safe, but late).
+Results go to benchmarks/results/calibrated_light_steps.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.suite import runs
+from benchmarks.suite.faults import scenario
+from missions.commands.sweep import Task, execute
+from missions.testing.rig import deep_merge
+
+MISSION = ROOT / "missions" / "lab_calibrated.yaml"
+#: lab.yaml's soak mission length (benchmarks/run.py MISSION_S): the steps land at the same times.
+MISSION_S = 48.5
+#: On time: every target delivered within this factor of the fault-free run's time.
+ON_TIME = 1.25
+MAX_TIME_S = 300.0
+
+
+def seeds(text: str) -> list[int]:
+    a, b = text.split("-")
+    return list(range(int(a), int(b) + 1))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tuning", default="1-20", help="soak seeds looked at while fixing")
+    p.add_argument("--held-out", default="21-100", help="soak seeds not looked at")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "calibrated_light_steps.json"))
+    args = p.parse_args(argv)
+    base = yaml.safe_load(MISSION.read_text())
+    planned: list[tuple[str, int, dict[str, Any] | None]] = [("no fault", 1, None)]
+    for name, drawn in (("tuning", args.tuning), ("held_out", args.held_out)):
+        planned += [(name, seed, scenario("lighting_steps", seed, MISSION_S)) for seed in seeds(drawn)]
+    tasks = [Task(i, yaml.safe_dump(deep_merge(base, {"sim": {"faults": {"lighting_steps": [spec]}}} if spec else {}),
+                                    sort_keys=False), str(MISSION), seed, MAX_TIME_S, runs.FAULT)
+             for i, (_, seed, spec) in enumerate(planned)]
+    t0 = time.monotonic()
+    done = [0]
+
+    def seen(_: dict[str, Any]) -> None:
+        done[0] += 1
+        print(f"[{time.monotonic() - t0:6.0f} s] light steps: {done[0]}/{len(tasks)}", file=sys.stderr, flush=True)
+
+    results = execute(tasks, workers=args.workers, on_result=seen)
+    rows = [{"set": name, "seed": seed, "spec": spec, **r.get("row", {"outcome": "error", "reason": r.get("mission_error")})}
+            for (name, seed, spec), r in zip(planned, results)]
+    limit = ON_TIME * rows[0]["sim_time_s"]
+    for r in rows:
+        r["on_time"] = bool(r.get("recovered")) and r["sim_time_s"] <= limit
+    summary: dict[str, Any] = {"no_fault_s": rows[0]["sim_time_s"], "on_time_limit_s": round(limit, 1)}
+    for name in ("tuning", "held_out"):
+        mine = [r for r in rows if r["set"] == name]
+        summary[name] = {
+            "seeds": getattr(args, name), "runs": len(mine),
+            "recovered": sum(bool(r.get("recovered")) for r in mine),
+            "on_time": sum(r["on_time"] for r in mine),
+            "unsafe": sum(not (r.get("recovered") or r.get("failed_cleanly")) for r in mine),
+            "median_s": statistics.median(r["sim_time_s"] for r in mine) if mine else None,
+            "late": [r["seed"] for r in mine if not r["on_time"]],
+        }
+        s = summary[name]
+        print(f"{name} (soak seeds {s['seeds']}): {s['recovered']}/{s['runs']} recovered, {s['on_time']} on time "
+              f"(<= {limit:.1f} s), {s['unsafe']} unsafe; late or failed: {s['late']}")
+    out = {"date": datetime.date.today().isoformat(), "machine": f"{platform.machine()} {platform.processor()}",
+           "command": "python benchmarks/calibrated_light_steps.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+           "wall_s": round(time.monotonic() - t0, 1), "summary": summary, "rows": rows}
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
