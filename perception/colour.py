@@ -55,6 +55,9 @@ STEP_CHANGE = 0.12
 STEP_RATE = 0.5
 #: ... for this many readings from the step (the nearest classifier: its last 12% not at the slow rate).
 STEP_READINGS = 8
+#: A band reading this bright in a channel is clipped by the camera: the patch is at least that bright
+#: there (a 1.38 bright, warm step puts orange's red at 289: read 254, it was 21 from orange and "nothing").
+SATURATED_LEVEL = 250.0
 
 
 def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
@@ -202,10 +205,15 @@ class NearestClassifier:
         return self._floor_ref / np.maximum(self.floor_seen, _MIN_FLOOR_LEVEL)
 
     def classify_detail(self, rgb: np.ndarray) -> Classification:
-        x = np.asarray(rgb, dtype=np.float64) * self.gains()
+        raw = np.asarray(rgb, dtype=np.float64)
+        x = raw * self.gains()
         names = self._candidates
         dists = np.empty(len(names))
-        dists[:-1] = np.linalg.norm(self._refs - x, axis=1)
+        diff = self._refs - x
+        clipped = raw >= SATURATED_LEVEL
+        if clipped.any():  # the camera clipped it: only "at least this bright", no penalty where the class is brighter
+            diff[:, clipped] = np.minimum(diff[:, clipped], 0.0)
+        dists[:-1] = np.linalg.norm(diff, axis=1)
         dists[-1] = _segment_distance(x, self._floor_ref, self._line_ref)
         order = np.argsort(dists, kind="stable")
         best, second = float(dists[order[0]]), float(dists[order[1]])

@@ -266,3 +266,15 @@ def test_nearest_follows_slow_drift_at_its_own_rate() -> None:
     clf = nearest(floor_tracking_rate=0.05)
     clf.observe_floor(np.array(FLOOR) * 0.95)
     assert np.allclose(clf.floor_seen, np.array(FLOOR) * (1.0 - 0.05 * 0.05))
+
+
+def test_nearest_reads_a_patch_the_camera_clipped_in_one_channel() -> None:
+    """A bright, warm light step (lighting-step soak seed 87: gain 1.38, red x 1.09) clips orange's red
+    (it would be 289, reads 254) and the floor's. Floor-referenced, that read 21 from orange: "nothing".
+    A clipped channel only says "at least this bright", so orange, brighter there, is not penalised."""
+    clf = nearest(max_distance=18.0, margin=6.0)
+    light = np.array([1.5, 1.06, 1.01])
+    clf.floor_seen = np.minimum(np.array(FLOOR) * light, 255.0)  # the floor clips in red too
+    seen = {name: np.minimum(np.array(v) * light, 254.0) for name, v in REFS.items()}
+    assert seen["orange"][0] == 254.0 and seen["yellow"][0] == 254.0
+    assert [clf.classify(v) for v in seen.values()] == list(REFS)
