@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 
 from hal.sim.synthetic import straight_world
-from perception.colour import NearestClassifier, _segment_distance
+from perception.colour import SATURATED_LEVEL, NearestClassifier, _segment_distance
 from perception.config import NearestColours
 from perception.frame_health import (
     GARBLED_DIFF,
@@ -140,7 +140,7 @@ def test_nearest_classifier_distances_are_the_appended_forms() -> None:
     refs = np.array([c.rgb for c in spec.classes.values()], dtype=np.float64)
     for trial in range(300):
         classifier.floor_seen = rng.uniform(120.0, 255.0, 3)
-        rgb = rng.uniform(0.0, 255.0, 3)
+        rgb = rng.uniform(0.0, SATURATED_LEVEL, 3)  # below the camera's clip (a clipped channel is one-sided)
         got = classifier.classify_detail(rgb)
         x = rgb * classifier.gains()
         dists = np.append(np.linalg.norm(refs - x, axis=1),

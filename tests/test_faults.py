@@ -192,12 +192,13 @@ def test_without_the_lift_guard_and_the_mismatch_test_that_kidnap_delivers_wrong
 
 
 def test_patches_passed_during_a_line_search_do_not_lead_to_a_wrong_delivery() -> None:
-    """A 1.5x exposure step washes office 2 out: the line is lost on it, and the searches back up
+    """A 1.7x exposure step washes office 2 out: the line is lost on it, and the searches back up
     and drive on over it unread. Green, orange, yellow, blue then fits offices 5-8 exactly: with
     colours alone only the update after a search allowing one office more (or less) than the controls
     say kept this from delivering office 8's mail at office 4 (at 0.18 m/s, the step at 8.41 s); with
-    odometry the distance driven says two offices were passed."""
-    result, hal = run_lab({"lighting_steps": [{"at_s": 5.41, "gain": 1.499, "cast": [0.939, 1.067, 1.011]}]},
+    odometry the distance driven says two offices were passed. (The soak's 1.5x step, seed 3, did this
+    until a channel the camera clips was read as "at least this bright": green is read there now.)"""
+    result, hal = run_lab({"lighting_steps": [{"at_s": 5.41, "gain": 1.7, "cast": [0.939, 1.067, 1.011]}]},
                           seed=3)
     assert_recovered(result, hal)
     assert 2 not in [u.true_office for u in result.state.updates[:4]]  # office 2 really went unread

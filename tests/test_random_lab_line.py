@@ -113,7 +113,7 @@ def test_a_search_cut_short_by_a_patch_reading_goes_on_and_is_not_a_third_loss()
     search.stop(Status.INVALID)  # the patch branch takes over: a double check creeps on a little
     robot.drive_straight(0.045, speed=0.1)
     see(state, robot, None)
-    status = tick(robot, search, 10.0, lambda r: 320.0 if r.x > 0.6 else None, state)
+    status = tick(robot, search, 30.0, lambda r: 320.0 if r.x > 0.6 else None, state)  # with the sweep 0.3 m on
     assert state.failure is None, state.failure
     assert status == Status.SUCCESS and 0.6 < robot.x < 0.65
     assert [d.get("resumed", False) for _, kind, d in state.events if kind == "search_started"] == [False, False, True]
@@ -127,7 +127,7 @@ def test_a_resumed_drive_on_still_ends_where_the_first_would_have() -> None:
     start = robot.x
     tick(robot, search, 3.0, state=state)
     search.stop(Status.INVALID)
-    assert tick(robot, search, 20.0, state=state) == Status.FAILURE
+    assert tick(robot, search, 40.0, state=state) == Status.FAILURE  # with the sweep 0.3 m on (sweep_ahead_m)
     assert "0.5 m further on" in (state.failure or "")
     assert abs(robot.x - start - 0.5) < 0.01
 
@@ -167,7 +167,8 @@ def test_the_drive_on_past_the_place_goes_along_the_line_not_where_the_sweep_lef
     robot.drive_straight(0.2)  # lost again at once: straight on, crooked
     see(state, robot, None)
     y0 = robot.y
-    assert tick(robot, search, 20.0, state=state) == Status.FAILURE  # no tape in this stand-in: 0.5 m on, then stop
+    # no tape in this stand-in: 0.5 m on (sweeping 0.3 m on), then stop
+    assert tick(robot, search, 40.0, state=state) == Status.FAILURE
     assert abs(robot.theta) < 0.03, f"drove on at {robot.theta:.2f} rad, the line runs at 0"
     assert robot.y - y0 > 0.5 * crooked / 2  # drifted less than half as far as holding the crooked heading
 
