@@ -15,39 +15,31 @@ tuning. Results go to benchmarks/results/corner_gaps.json.
 from __future__ import annotations
 
 import argparse
-import datetime
-import json
 import math
-import platform
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.suite import runs
 from benchmarks.suite.faults import scenario
+from benchmarks.suite.focused import (
+    MISSION_S,
+    run_faults,
+    seed_range,
+    tally,
+    write_results,
+)
 from hal.sim.faults import between, point_at
 from missions.backends import sim_world
-from missions.commands.sweep import Task, execute
 from missions.loader import load_mission
-from missions.testing.rig import deep_merge
 
 LAB = ROOT / "missions" / "lab.yaml"
-#: The soak's mission length for lab.yaml (benchmarks/run.py MISSION_S); a gap's draw does not use it.
-MISSION_S = 48.5
 #: A gap is a corner gap when its far end lies at least this far off the tangent at its near end (m).
 MIN_ASIDE_M = 0.07
 MAX_TIME_S = 200.0
-
-
-def seeds(text: str) -> range:
-    a, b = text.split("-")
-    return range(int(a), int(b) + 1)
 
 
 def aside_m(world: Any, gap: dict[str, Any]) -> float:
@@ -58,13 +50,9 @@ def aside_m(world: Any, gap: dict[str, Any]) -> float:
     return -(x1 - x0) * math.sin(heading) + (y1 - y0) * math.cos(heading)
 
 
-def corner_gaps(world: Any, drawn: range) -> list[tuple[int, dict[str, Any]]]:
-    out = []
-    for seed in drawn:
-        gap = scenario("line_gaps", seed, MISSION_S)
-        if abs(aside_m(world, gap)) >= MIN_ASIDE_M:
-            out.append((seed, gap))
-    return out
+def corner_gaps(world: Any, drawn: list[int]) -> list[tuple[int, dict[str, Any]]]:
+    gaps = ((seed, scenario("line_gaps", seed, MISSION_S)) for seed in drawn)
+    return [(seed, gap) for seed, gap in gaps if abs(aside_m(world, gap)) >= MIN_ASIDE_M]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,38 +62,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "corner_gaps.json"))
     args = p.parse_args(argv)
-    mission = load_mission(LAB)
-    world = sim_world(mission)
-    base = yaml.safe_load(LAB.read_text())
-    sets = {"tuning": corner_gaps(world, seeds(args.tuning)), "held_out": corner_gaps(world, seeds(args.held_out))}
+    world = sim_world(load_mission(LAB))
+    sets = {"tuning": corner_gaps(world, seed_range(args.tuning)),
+            "held_out": corner_gaps(world, seed_range(args.held_out))}
     planned = [(name, seed, gap) for name, items in sets.items() for seed, gap in items]
-    tasks = [Task(i, yaml.safe_dump(deep_merge(base, {"sim": {"faults": {"line_gaps": [gap]}}}), sort_keys=False),
-                  str(LAB), seed, MAX_TIME_S, runs.FAULT) for i, (_, seed, gap) in enumerate(planned)]
     t0 = time.monotonic()
-    done = [0]
-
-    def seen(_: dict[str, Any]) -> None:
-        done[0] += 1
-        print(f"[{time.monotonic() - t0:6.0f} s] corner gaps: {done[0]}/{len(tasks)}", file=sys.stderr, flush=True)
-
-    results = execute(tasks, workers=args.workers, on_result=seen)
-    rows = [{"set": name, "seed": seed, "spec": gap, "aside_m": round(aside_m(world, gap), 3),
-             **r.get("row", {"outcome": "error", "reason": r.get("mission_error", "")})}
+    results = run_faults(LAB, [("line_gaps", seed, gap) for _, seed, gap in planned], workers=args.workers,
+                         max_time_s=MAX_TIME_S, label="corner gaps")
+    rows = [{"set": name, "seed": seed, "spec": gap, "aside_m": round(aside_m(world, gap), 3), **r}
             for (name, seed, gap), r in zip(planned, results)]
     summary = {}
     for name in sets:
         mine = [r for r in rows if r["set"] == name]
-        summary[name] = {"seeds": getattr(args, name), "runs": len(mine),
-                         "recovered": sum(bool(r.get("recovered")) for r in mine),
-                         "unsafe": sum(not (r.get("recovered") or r.get("failed_cleanly")) for r in mine),
-                         "failed": [r["seed"] for r in mine if not r.get("recovered")]}
-        s = summary[name]
+        summary[name] = s = tally(mine, getattr(args, name))
         print(f"{name} (soak seeds {s['seeds']}): {s['recovered']}/{s['runs']} recovered, {s['unsafe']} unsafe; "
               f"failed {s['failed']}")
-    out = {"date": datetime.date.today().isoformat(), "machine": f"{platform.machine()} {platform.processor()}",
-           "command": "python benchmarks/corner_gaps.py " + " ".join(argv if argv is not None else sys.argv[1:]),
-           "wall_s": round(time.monotonic() - t0, 1), "summary": summary, "rows": rows}
-    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    write_results(args.out, "corner_gaps.py", argv, t0, summary, rows)
     return 0
 
 
