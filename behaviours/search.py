@@ -134,7 +134,7 @@ class SearchLine(MissionBehaviour):
         self._crept, self._creeping, self._last_xy = 0.0, False, (0.0, 0.0)
         self._drove_to_far = False  # this search turned its back leg into driving on to tape seen far ahead
         self._far_seen: tuple[int, float | None] = (-1, None)  # the frame the far edge was last read on, and what it showed
-        self._between: tuple[float | None] | None = None  # what SWEEP_BANDS showed on that frame (None: not read)
+        self._between_seen: tuple[int, float | None] = (-1, None)  # the same for SWEEP_BANDS
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
@@ -196,26 +196,26 @@ class SearchLine(MissionBehaviour):
 
     def _near_legs(self, x: float, y: float, heading: float) -> list[tuple[str, float]]:
         """Back to the last sighting, then sweep, first to the side the line was on."""
-        back, side = 0.0, 1.0
+        back = 0.0
         seen = self.state.line_seen
-        if seen is not None:
-            if seen.odometry is not None:  # how far ahead of the sighting we are, along our heading
-                dx, dy = x - seen.odometry.x, y - seen.odometry.y
-                back = dx * math.cos(heading) + dy * math.sin(heading)
-            side = 1.0 if seen.position_px <= seen.image_width / 2.0 else -1.0  # left of centre: turn left
-        sweep = math.radians(self.cfg.sweep_deg)
-        return [("back", max(0.0, min(back, self.cfg.back_up_m))), ("turn", side * sweep), ("turn", -side * sweep),
-                ("turn", 0.0)]
+        if seen is not None and seen.odometry is not None:  # how far ahead of the sighting we are, along our heading
+            dx, dy = x - seen.odometry.x, y - seen.odometry.y
+            back = dx * math.cos(heading) + dy * math.sin(heading)
+        return [("back", max(0.0, min(back, self.cfg.back_up_m))), *self._sweep_legs()]
 
     def _ahead_legs(self) -> list[tuple[str, float]]:
         """Straight on past the place; where the tape ran straight, with a sweep on the way (sweep_ahead_m)."""
         ahead, at = self.cfg.ahead_m, self.cfg.sweep_ahead_m
         if self._bend is not None or not 0.0 < at < ahead:
             return [("ahead", ahead)]  # in a corner the arc leads on to the tape
+        return [("ahead", at), *self._sweep_legs(), ("ahead", ahead - at)]
+
+    def _sweep_legs(self) -> list[tuple[str, float]]:
+        """Turn sweep_deg each way and back, first to the side the line was last seen on (left of centre: left)."""
         seen = self.state.line_seen
         side = 1.0 if seen is None or seen.position_px <= seen.image_width / 2.0 else -1.0
         sweep = math.radians(self.cfg.sweep_deg)
-        return [("ahead", at), ("turn", side * sweep), ("turn", -side * sweep), ("turn", 0.0), ("ahead", ahead - at)]
+        return [("turn", side * sweep), ("turn", -side * sweep), ("turn", 0.0)]
 
     def _start_leg(self, x: float, y: float, heading: float | None = None) -> None:
         self._origin = (x, y)
@@ -304,13 +304,12 @@ class SearchLine(MissionBehaviour):
             return None
         if self._far_seen[0] != frame.seq:
             self._far_seen = (frame.seq, _offset(detect_line(frame.image, self._far), frame.image.shape[1]))
-            self._between = None
         if self._far_seen[1] is not None or not sweeping:
             return self._far_seen[1]
-        if self._between is None:
+        if self._between_seen[0] != frame.seq:
             found = (_offset(detect_line(frame.image, band), frame.image.shape[1]) for band in self._sweep_bands)
-            self._between = (next((o for o in found if o is not None), None),)
-        return self._between[0]
+            self._between_seen = (frame.seq, next((o for o in found if o is not None), None))
+        return self._between_seen[1]
 
     def _line_offset(self) -> float | None:
         """Where the line band shows the tape (see :func:`_offset`)."""

@@ -60,6 +60,11 @@ STEP_READINGS = 8
 SATURATED_LEVEL = 250.0
 
 
+def is_light_step(rgb: np.ndarray, tracked: np.ndarray) -> bool:
+    """Whether a floor reading lies more than STEP_CHANGE (relative, in some channel) off the tracked floor."""
+    return float(np.max(np.abs(rgb - tracked) / np.maximum(tracked, _MIN_FLOOR_LEVEL))) > STEP_CHANGE
+
+
 def read_colour(image: np.ndarray, reading: ColourReading) -> np.ndarray:
     """Mean RGB (3,) float64 over the band's rows, all columns."""
     band = image[band_rows(image.shape[0], reading.band)]
@@ -188,7 +193,7 @@ class NearestClassifier:
             return
         rgb = np.asarray(rgb, dtype=np.float64)
         rate = self.spec.floor_tracking_rate
-        if float(np.max(np.abs(rgb - self.floor_seen) / np.maximum(self.floor_seen, _MIN_FLOOR_LEVEL))) > STEP_CHANGE:
+        if is_light_step(rgb, self.floor_seen):
             self._fast = STEP_READINGS
         if self._fast > 0:
             self._fast -= 1

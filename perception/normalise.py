@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from perception.colour import STEP_CHANGE, STEP_RATE, read_floor
+from perception.colour import STEP_RATE, is_light_step, read_floor
 from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, sampled_rows
 
@@ -271,13 +271,12 @@ class Background:
             return None
         recent = np.array(self._unmatched[-STEP_FRAMES:])
         del self._unmatched[:-STEP_FRAMES]
-        mean = np.maximum(recent.mean(axis=0), 1.0)
-        half = STEP_FRAMES // 2
-        trend = np.abs(recent[half:].mean(axis=0) - recent[:half].mean(axis=0)) / mean
-        spread = (recent.max(axis=0) - recent.min(axis=0)) / mean
+        mean = recent.mean(axis=0)
+        level, half = np.maximum(mean, 1.0), STEP_FRAMES // 2
+        trend = np.abs(recent[half:].mean(axis=0) - recent[:half].mean(axis=0)) / level
+        spread = (recent.max(axis=0) - recent.min(axis=0)) / level
         if float(np.max(trend)) > STEP_STEADY or float(np.max(spread)) > STEP_SPREAD:
             return None  # still changing: a patch edge sweeping through the band
-        mean = recent.mean(axis=0)
         self._unmatched.clear()
         return mean
 
@@ -288,8 +287,7 @@ class Background:
         if self.floor_readings == 0:
             self.floor = rgb.copy()
         else:
-            change = float(np.max(np.abs(rgb - self.floor) / np.maximum(self.floor, 1.0)))
-            step = change > STEP_CHANGE
+            step = is_light_step(rgb, self.floor)
             if step:
                 self.steps += 1
             self.floor += (max(self.rate, STEP_RATE) if step else self.rate) * (rgb - self.floor)
