@@ -140,6 +140,20 @@ def test_rows_above_the_horizon_are_floor_coloured() -> None:
     assert (image[-1].mean(axis=-1) < 100).all()  # near floor comes from the floor image
 
 
+def test_rows_above_the_horizon_take_the_room_light_like_the_floor() -> None:
+    """The light is applied before the upsample (hal/sim/backend.py FloorRenderer): the rows the
+    renderer fills afterwards, above the horizon, must be lit as well, not left at the bare palette."""
+    from hal.sim.config import Lighting
+    from hal.sim.lighting import Light, lit_colour
+
+    spec = make_spec(pitch_deg=20.0).model_copy(update={"lighting": Lighting(gain=0.6, cast=[1.0, 0.9, 0.8])})
+    cam = PinholeCamera.from_spec(spec.camera)
+    image = render(make_world((0.0,)), spec)
+    lit = lit_colour(FLOOR, Light(0.6, (1.0, 0.9, 0.8)))
+    assert (image[: cam.sky_rows] == lit).all()
+    assert np.abs(image[-1][:50] - lit).max() <= 1  # the bare floor below the horizon: the same light
+
+
 def test_patch_ahead_comes_into_view_at_the_top_first() -> None:
     world = make_world()
     cx, cy = world.origin_px
