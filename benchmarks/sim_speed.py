@@ -5,7 +5,8 @@ Two figures for missions/lab.yaml (640x480 camera, run log on, seed 1):
 - **in process**: ``sim_time_s / wall_time_s`` of ``run-mission --json`` (the run loop's own clock);
 - **whole process**: simulated seconds over the wall time of the whole ``run-mission`` process
   (start-up, world building and the log included), timed from outside, with its CPU seconds
-  (``resource.getrusage`` of the finished child, what ``/usr/bin/time`` reports).
+  (``resource.getrusage`` of the finished child, what ``/usr/bin/time`` reports). The runs use
+  Python's bytecode cache, as a user's do (an uncounted first run fills it).
 
 With ``--before REV`` the same runs are made, in turn (A B A B ...), on a temporary git worktree
 of REV (or on a folder holding another copy of the repository), so each figure also comes as a ratio pair by pair, which holds when a shared machine's
@@ -38,6 +39,10 @@ ENTRY = "import sys; from missions.commands.cli import run_mission_main; sys.exi
 def one_run(tree: Path, mission: str, seed: int, log_dir: str) -> dict[str, float]:
     """One whole ``run-mission`` process on ``tree``'s code: its summary and what it cost."""
     env = dict(os.environ, PYTHONPATH=str(tree))  # this tree's packages before the installed ones
+    # Python's own default: compiled modules cached in __pycache__ (the uncounted first run writes
+    # them), as on a user's machine; a PYTHONDONTWRITEBYTECODE=1 environment (this sandbox sets it)
+    # would recompile every module in every process, 0.2 s of each run's start-up
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", ENTRY, mission, "--sim", "--seed", str(seed), "--json", "--quiet",
