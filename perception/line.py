@@ -146,7 +146,9 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     With ``cfg.white_balance``, a band where no line shows is looked at once more with its
     colours balanced on the floor: a colour cast (a warm lamp, a blue dusk) makes the grey
     floor look coloured, and the saturation test would then throw the floor away with the
-    patches. Frames where the line shows are never changed by this.
+    patches. Frames where the line shows are never changed by this. The second look takes no
+    dark run cut by the image's edge: a band all on a patch comes out grey too, and the lens's
+    vignetting then darkens both edges like a tape beside them (calibrated lighting seed 28).
     """
     band = sampled_rows(image, cfg.band)
     found = _robust_in_band(band, cfg)
@@ -155,7 +157,7 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     balanced = balance_on_floor(band)
     if balanced is None:
         return found
-    again = _robust_in_band(balanced, cfg)
+    again = _robust_in_band(balanced, cfg, one_sided=False)
     return again if again.found else found
 
 
@@ -210,7 +212,8 @@ def scale_channels(band: np.ndarray, gains: tuple[float, float, float]) -> np.nd
     return cv2.LUT(band, cv2.multiply(_RAMP, gains4, dtype=cv2.CV_8U))
 
 
-def _robust_in_band(band: np.ndarray, cfg: LineDetector) -> LineObservation:
+def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, one_sided: bool = True) -> LineObservation:
+    """The line in ``band``; ``one_sided=False``: never a dark run cut by the image's edge."""
     rows = band.shape[0]
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
@@ -235,7 +238,8 @@ def _robust_in_band(band: np.ndarray, cfg: LineDetector) -> LineObservation:
         return _lost(contrast, share)
     half = contrast / 2.0
     left, right = _region(profile, peak, half)
-    if (left == 0 or right == profile.size - 1) and contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST):
+    edge_cut = left == 0 or right == profile.size - 1
+    if edge_cut and (not one_sided or contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST)):
         return _lost(contrast, share)  # cut by the image's edge: one-sided, maybe floor beside a pale patch
     # Weight by darkness above the half level: columns at the region's rounded edges then
     # carry ~no weight, so the centroid is not biased by where the edges fall.

@@ -228,3 +228,22 @@ def test_mean_and_channel_scaling_shortcuts_are_opencvs_bit_for_bit() -> None:
         gains = tuple(float(g) for g in rng.uniform(0.5, 2.0, 3))
         assert np.array_equal(scale_channels(band, gains), cv2.multiply(band, gains + (0.0,), dtype=cv2.CV_8U))
     assert reciprocal_differs > 0  # the data tells sum * (1 / n) from sum / n
+
+
+def test_a_vignetted_patch_balanced_to_grey_shows_no_line_at_the_image_edge() -> None:
+    """A band all on a brightly lit yellow patch (a 1.34x warm step, calibrated lighting seed 28) is
+    too saturated for the first look; the look balanced on the "floor" turns the patch grey, and the
+    lens's vignetting (0.3) then darkens both image edges by ~45 levels: a dark run cut by the edge.
+    Taken as the line, it sent the robot into a U-turn and round the loop backwards. Under a real
+    cast the balanced look is for a tape with floor on both sides, so it takes no one-sided run."""
+    from hal.sim.lighting import vignette_map
+
+    fall_off = vignette_map(W, H, 0.3)[..., None]
+    noise = np.random.default_rng(0).normal(0.0, 3.0, (H, W, 3))
+    patch = np.clip(np.array([255.0, 241.0, 165.0]) * fall_off + noise, 0, 255).astype(np.uint8)
+    assert not find_line_robust(patch, LineDetector()).found
+    # the same lens over a warm-cast grey floor with the tape a little off centre: still found
+    floor = np.clip(frame(400.0, floor=(196, 170, 140), tape=(80, 68, 56)).astype(float)
+                    * fall_off, 0, 255).astype(np.uint8)
+    seen = find_line_robust(floor, LineDetector())
+    assert seen.found and seen.position_px == pytest.approx(400.0, abs=2.0)
