@@ -32,6 +32,11 @@ MIN_BAND_VALID = 0.15
 #: deep on the pale course lab. It is the line only from this contrast (a mission's min_contrast
 #: below it applies to dips with floor on both sides, e.g. a narrow blurred tape under dim light).
 EDGE_MIN_CONTRAST = 40.0
+#: In the look balanced on the floor, a run cut by one edge is no line when the other edge is this dark
+#: too (a share of its contrast): a band all on a bright patch comes out grey, and the lens's vignetting
+#: (up to 0.3) darkens both edges alike, by up to ~50 levels. A tape cut by one edge leaves the other
+#: edge floor: vignetting alone darkens it, by about half a tape's contrast on this lens.
+VIGNETTE_EDGE_SHARE = 0.75
 #: The robust detector reads at most this many evenly spaced rows of the band: the tape
 #: runs across the rows, so more rows only average noise that is already small.
 MAX_BAND_ROWS = 24
@@ -146,9 +151,10 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     With ``cfg.white_balance``, a band where no line shows is looked at once more with its
     colours balanced on the floor: a colour cast (a warm lamp, a blue dusk) makes the grey
     floor look coloured, and the saturation test would then throw the floor away with the
-    patches. Frames where the line shows are never changed by this. The second look takes no
-    dark run cut by the image's edge: a band all on a patch comes out grey too, and the lens's
-    vignetting then darkens both edges like a tape beside them (calibrated lighting seed 28).
+    patches. Frames where the line shows are never changed by this. In the second look a dark
+    run cut by one image edge counts only if the other edge is not about as dark: a band all on
+    a patch comes out grey too, and the lens's vignetting then darkens both edges alike, like a
+    tape beside each (calibrated lighting seed 28).
     """
     band = sampled_rows(image, cfg.band)
     found = _robust_in_band(band, cfg)
@@ -213,7 +219,7 @@ def scale_channels(band: np.ndarray, gains: tuple[float, float, float]) -> np.nd
 
 
 def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, one_sided: bool = True) -> LineObservation:
-    """The line in ``band``; ``one_sided=False``: never a dark run cut by the image's edge."""
+    """The line in ``band``; ``one_sided=False``: no run cut by one edge with the other edge as dark."""
     rows = band.shape[0]
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
@@ -239,8 +245,10 @@ def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, one_sided: bool = Tr
     half = contrast / 2.0
     left, right = _region(profile, peak, half)
     edge_cut = left == 0 or right == profile.size - 1
-    if edge_cut and (not one_sided or contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST)):
+    if edge_cut and contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST):
         return _lost(contrast, share)  # cut by the image's edge: one-sided, maybe floor beside a pale patch
+    if edge_cut and not one_sided and profile[-1 if left == 0 else 0] >= VIGNETTE_EDGE_SHARE * contrast:
+        return _lost(contrast, share)  # both edges as dark: the lens's fall-off on a uniform band, not a tape
     # Weight by darkness above the half level: columns at the region's rounded edges then
     # carry ~no weight, so the centroid is not biased by where the edges fall.
     weights = profile[left : right + 1] - half

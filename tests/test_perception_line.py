@@ -247,3 +247,7 @@ def test_a_vignetted_patch_balanced_to_grey_shows_no_line_at_the_image_edge() ->
                     * fall_off, 0, 255).astype(np.uint8)
     seen = find_line_robust(floor, LineDetector())
     assert seen.found and seen.position_px == pytest.approx(400.0, abs=2.0)
+    # and a tape cut by the image's edge (leaving a patch in a bend, the image world's office 10) is the
+    # line: the other edge is floor, not as dark
+    cut = find_line_robust(frame(8.0, floor=(196, 170, 140), tape=(80, 68, 56)), LineDetector())
+    assert cut.found and cut.position_px < 20.0
