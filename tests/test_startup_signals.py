@@ -36,8 +36,10 @@ def test_sigint_during_start_up_is_one_line_and_130(ignored: bool) -> None:
     # --realtime: the run lasts its 30 s whatever the machine, so every delay lands before its end
     command = [str(BIN / "run-mission"), "missions/lab.yaml", "--sim", "--realtime", "--quiet", "--no-log", "--max-time", "30"]
     # a background job starts with SIGINT ignored: one that arrives before Python runs our first line (its
-    # start-up takes ~0.1 s on a busy machine) is dropped by the kernel, out of anyone's reach
-    for delay in DELAYS if not ignored else DELAYS[1:]:
+    # start-up takes ~0.1 s on a busy machine) is dropped by the kernel, out of anyone's reach. A foreground
+    # one at 0.1 s on a machine loaded twice over (a clean-clone CI beside a benchmark, 2026-12-25) was
+    # never seen either: it landed in CPython's own initialisation and the run went its full 30 s
+    for delay in DELAYS[1:]:
         proc = _interrupt(command, delay, ignored=ignored)
         if "init_import_site" in proc.stderr:  # Python's own start-up, before any code of ours
             continue
