@@ -163,7 +163,7 @@ def find_line_robust(image: np.ndarray, cfg: LineDetector) -> LineObservation:
     balanced = balance_on_floor(band)
     if balanced is None:
         return found
-    again = _robust_in_band(balanced, cfg, one_sided=False)
+    again = _robust_in_band(balanced, cfg, balanced=True)
     return again if again.found else found
 
 
@@ -218,8 +218,9 @@ def scale_channels(band: np.ndarray, gains: tuple[float, float, float]) -> np.nd
     return cv2.LUT(band, cv2.multiply(_RAMP, gains4, dtype=cv2.CV_8U))
 
 
-def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, one_sided: bool = True) -> LineObservation:
-    """The line in ``band``; ``one_sided=False``: no run cut by one edge with the other edge as dark."""
+def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, balanced: bool = False) -> LineObservation:
+    """The line in ``band``; ``balanced`` (the look balanced on the floor): no run cut by one edge with the
+    other edge as dark."""
     rows = band.shape[0]
     grey = cv2.cvtColor(band, cv2.COLOR_RGB2GRAY)
     # 1 where chroma <= max_chroma (floor or tape), 0 where saturated (patch)
@@ -247,7 +248,7 @@ def _robust_in_band(band: np.ndarray, cfg: LineDetector, *, one_sided: bool = Tr
     edge_cut = left == 0 or right == profile.size - 1
     if edge_cut and contrast < max(cfg.min_contrast, EDGE_MIN_CONTRAST):
         return _lost(contrast, share)  # cut by the image's edge: one-sided, maybe floor beside a pale patch
-    if edge_cut and not one_sided and profile[-1 if left == 0 else 0] >= VIGNETTE_EDGE_SHARE * contrast:
+    if edge_cut and balanced and profile[-1 if left == 0 else 0] >= VIGNETTE_EDGE_SHARE * contrast:
         return _lost(contrast, share)  # both edges as dark: the lens's fall-off on a uniform band, not a tape
     # Weight by darkness above the half level: columns at the region's rounded edges then
     # carry ~no weight, so the centroid is not biased by where the edges fall.

@@ -234,8 +234,8 @@ def test_a_vignetted_patch_balanced_to_grey_shows_no_line_at_the_image_edge() ->
     """A band all on a brightly lit yellow patch (a 1.34x warm step, calibrated lighting seed 28) is
     too saturated for the first look; the look balanced on the "floor" turns the patch grey, and the
     lens's vignetting (0.3) then darkens both image edges by ~45 levels: a dark run cut by the edge.
-    Taken as the line, it sent the robot into a U-turn and round the loop backwards. Under a real
-    cast the balanced look is for a tape with floor on both sides, so it takes no one-sided run."""
+    Taken as the line, it sent the robot into a U-turn and round the loop backwards. A tape cut by one
+    edge leaves floor at the other edge, so the balanced look takes a one-sided run only then."""
     from hal.sim.lighting import vignette_map
 
     fall_off = vignette_map(W, H, 0.3)[..., None]

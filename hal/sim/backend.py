@@ -124,32 +124,27 @@ class FloorRenderer:
         image_to_floor = np.linalg.inv(to_image)
         flicker = light.flicker_factor(key / self.optics.fps)
         identity = light.is_plain and light.multipliers == NEUTRAL and flicker == 1.0
+        full_size = (self.camera.width, self.camera.height)
         if self.scale == 1:
-            cv2.warpPerspective(self.floor, image_to_floor, (self.camera.width, self.camera.height), dst=self._buffer,
-                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                borderMode=cv2.BORDER_CONSTANT, borderValue=border)
-            self._optics(self._buffer, pose, light, 1)
-            if not identity:
-                apply_lighting(self._buffer, light, dst=self._buffer, flicker=flicker)
+            image, size = self._buffer, full_size
         else:
-            cv2.warpPerspective(self.floor, image_to_floor @ self._small_to_full, self._small_size, dst=self._small,
-                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                borderMode=cv2.BORDER_CONSTANT, borderValue=border)
-            self._optics(self._small, pose, light, self.scale)
-            if not identity:
-                apply_lighting(self._small, light, dst=self._small, flicker=flicker)
-            cv2.resize(self._small, (self.camera.width, self.camera.height), dst=self._buffer,
-                       interpolation=cv2.INTER_LINEAR)
+            image, size, image_to_floor = self._small, self._small_size, image_to_floor @ self._small_to_full
+        cv2.warpPerspective(self.floor, image_to_floor, size, dst=image, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+        self._optics(image, pose, light, self.scale)
+        if not identity:
+            apply_lighting(image, light, dst=image, flicker=flicker)
+        if self.scale != 1:
+            cv2.resize(image, full_size, dst=self._buffer, interpolation=cv2.INTER_LINEAR)
         sky = self.camera.sky_rows
         if sky:
             self._buffer[:sky] = border if identity else lit_colour(border, light, flicker=flicker)
-        shown = self._buffer
-        out = noise.add(shown, key) if noise is not None else shown.copy()
+        out = noise.add(self._buffer, key) if noise is not None else self._buffer.copy()
         out.flags.writeable = False
         return out
 
     def _optics(self, image: np.ndarray, pose: PoseTuple, light: Light, scale: int) -> None:
-        """Motion blur and vignetting, in place, on an image ``scale`` times smaller than the frame."""
+        """Motion blur and vignetting, in place, on an image ``scale`` times smaller than the frame (the light follows)."""
         kernel = self._blur_kernel(pose, light.exposure_s, scale)
         if kernel is not None:
             image[:] = cv2.filter2D(image, -1, kernel, borderType=cv2.BORDER_REPLICATE)
