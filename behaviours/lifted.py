@@ -58,6 +58,9 @@ class WhileLifted(MissionBehaviour):
         state.updates_at_lift = len(state.updates)
         state.line_seen = None
         state.line_lost_crossing = False
+        state.turn_round = None  # put down anywhere, facing either way: the readings so far say nothing
+        if state.direction is not None:
+            state.direction.reset()
         if state.tracker.on_patch:
             state.tracker.mark_handled()  # the patch under the robot when it was picked up is not read
         state.event(now, "lifted", abandoned_delivery=abandoned)

@@ -10,7 +10,7 @@ import py_trees
 
 from behaviours.base import MissionBehaviour
 from behaviours.config import DoubleCheck as DoubleCheckSpec
-from behaviours.state import DeliveryRecord, Doubt, PatchUpdate
+from behaviours.state import DeliveryRecord, Doubt, PatchUpdate, TurnRequest
 from localization.bayes import CONTROLS
 from localization.config import Localization
 from localization.mismatch import MismatchDetector
@@ -137,8 +137,10 @@ class BayesUpdate(MissionBehaviour):
                     probability=estimate.probability, true_office=true_office, **moved,
                     **({"not_an_office": round(step.not_an_office, 6)} if doubtful else {}))  # type: ignore[union-attr]
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
+        wrong_way = self._wrong_way(colour, now)
         deliverable = (
             not doubtful  # maybe a stain: the next reading decides
+            and not wrong_way  # driving the loop the other way round: turn round first
             and state.task_here(estimate.office) is not None
             and estimate.probability > self.cfg.deliver_confidence  # the report's `self.conf > 0.5`
             and self._agreeing_readings() >= self.cfg.min_updates
@@ -151,6 +153,23 @@ class BayesUpdate(MissionBehaviour):
             state.event(now, "delivery_started" if kind == "deliver" else "task_started", office=estimate.office,
                         confidence=estimate.probability, true_office=true_office, task=task, task_kind=kind)
         return Status.SUCCESS
+
+    def _wrong_way(self, colour: str, now: float) -> bool:
+        """Feed the direction test (localization.direction); ask for a turn round when the readings come in
+        reverse order."""
+        state = self.state
+        if state.direction is None:
+            return False
+        verdict = state.direction.observe(colour)
+        if not verdict.reversed or state.turn_round is not None:
+            return state.turn_round is not None
+        state.turn_round = TurnRequest(now, verdict.belief.copy(), verdict.log_factor)
+        truth = self.hal.ground_truth()
+        office = int(verdict.belief.argmax())
+        state.event(now, "wrong_way_round", log_factor=round(verdict.log_factor, 3), readings=verdict.readings,
+                    office=office, probability=round(float(verdict.belief[office]), 6),
+                    true_office=truth.office_under_camera if truth is not None else None)
+        return True
 
     def _second_look(self, u: int, colour: str, driven: float | None, now: float) -> None:
         """Decide the last reading's doubt with this one: if the two readings and the distances fit better
@@ -203,10 +222,13 @@ class BayesUpdate(MissionBehaviour):
 
     def _agreeing_readings(self) -> int:
         """Readings the delivery guard counts: all of them, or those since the last mismatch,
-        and never any from before the robot was last lifted."""
-        count = self.detector.consistent if self.detector is not None else len(self.state.updates)
-        lifted_at = self.state.updates_at_lift
-        return count if lifted_at is None else min(count, len(self.state.updates) - lifted_at)
+        and never any from before the robot was last lifted or turned round."""
+        state = self.state
+        count = self.detector.consistent if self.detector is not None else len(state.updates)
+        for since in (state.updates_at_lift, state.updates_at_turn):  # lifted, or turned round: the belief was void
+            if since is not None:
+                count = min(count, len(state.updates) - since)
+        return count
 
 
 class FinishDelivery(MissionBehaviour):

@@ -114,9 +114,9 @@ class Perceive(MissionBehaviour):
             self.patches.learn_floor()
         elif self._own_background is not None:
             self._own_background.interrupt()
-        if state.pending is not None or state.searching or state.lifted:
+        if state.pending is not None or state.searching or state.lifted or state.turn_round is not None:
             # mid-delivery the camera swings off the patch and back; a line search may back onto one;
-            # a lifted camera sees whatever it is carried past
+            # a lifted camera sees whatever it is carried past; turning round, it sweeps the floor around
             return py_trees.common.Status.SUCCESS
         if state.colour_fit is not None:
             state.colour_fit.observe(detail, frame.stamp, patch=seen.patch)  # do readings still fit the calibration?

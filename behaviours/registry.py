@@ -66,9 +66,10 @@ from behaviours.tasks import (
     TaskPending,
     TurnBy,
 )
+from behaviours.turn_round import TurnRound, WrongWayRound
 from hal.camera_model import CameraModel
 from hal.errors import ConfigError
-from localization.config import Localization
+from localization.config import Direction, Localization
 from localization.odometry import SpacingModel
 
 Status = py_trees.common.Status
@@ -259,7 +260,7 @@ _PERCEIVED = (*_FRAME, "reading_rgb", "colour", "colour_distance", "colour_fit",
 
 # ------------------------------------------------------------ the node types
 
-register(NodeType("Perceive", Perceive, _perceive, reads=("pending", "searching", "lifted", "tracker"),
+register(NodeType("Perceive", Perceive, _perceive, reads=("pending", "searching", "lifted", "turn_round", "tracker"),
                   writes=(*_PERCEIVED, "line_lost_crossing", "events", "odometer"),
                   summary="newest frame -> line position, colour class, patch episodes"))
 register(NodeType("RecordLap", RecordLap, _record_lap, RecordLapParams,
@@ -285,7 +286,7 @@ register(NodeType("LineLost", LineLost, lambda n, p, c: LineLost(n, p.after_s), 
 register(NodeType("Lifted", Lifted, lambda n, p, c: Lifted(n, p), LiftDetection, "safety.lift",
                   writes=("lifted", "events"), condition=True, summary="the IMU says the robot is off the floor"))
 register(NodeType("WhileLifted", WhileLifted, lambda n, p, c: WhileLifted(n), reads=("tracker", "pending", "updates"),
-                  writes=("lifted", "pending", "tasks", "filter", "updates_at_lift", "line_seen", "line_lost_crossing",
+                  writes=("lifted", "pending", "tasks", "filter", "updates_at_lift", "line_seen", "line_lost_crossing", "turn_round", "direction",
                           "tracker", "events"),
                   summary="wheels at zero; the belief, a pending delivery and the last line sighting go"))
 def _follow_line(name: str, cfg: LineFollowing, context: BuildContext) -> FollowLine:
@@ -312,11 +313,17 @@ register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNod
                   summary="creep, then a majority of fresh readings"))
 register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p, spacing_model(p, c)), Localization,
                   "localization",
-                  reads=("last_checked_colour", "search_moved", "searched", "updates_at_lift", "deliveries", "targets",
-                         "reading_distance", "not_an_office", "doubt"),
+                  reads=("last_checked_colour", "search_moved", "searched", "updates_at_lift", "updates_at_turn",
+                         "deliveries", "targets", "reading_distance", "not_an_office", "doubt", "turn_round"),
                   writes=("tracker", "filter", "search_moved", "searched", "updates", "pending", "tasks", "events", "odometer",
-                          "reading_distance", "not_an_office", "doubt"),
+                          "reading_distance", "not_an_office", "doubt", "direction", "turn_round"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
+register(NodeType("WrongWayRound", WrongWayRound, lambda n, p, c: WrongWayRound(n), reads=("turn_round",),
+                  condition=True, summary="the colours came in reverse order (localization.direction)"))
+register(NodeType("TurnRound", TurnRound, lambda n, p, c: TurnRound(n, p.angular_speed), Direction,
+                  "localization.direction", reads=("turn_round", "updates"),
+                  writes=("turn_round", "filter", "updates_at_turn", "reading_distance", "doubt", "direction", "events"),
+                  summary="turn 180 degrees in place, then take the mirrored belief"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
                   writes=("pending", "deliveries", "tasks", "events"), summary="mark the pending delivery done"))
 register(NodeType("Halt", Halt, lambda n, p, c: Halt(n, _STATUS[p.status]), HaltParams,

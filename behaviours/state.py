@@ -13,6 +13,7 @@ import numpy as np
 
 from hal.base import Frame, Odometry
 from localization.bayes import LoopBayesFilter
+from localization.direction import DirectionCheck
 from localization.odometry import Odometer
 from perception.colour import NOTHING
 from perception.fit import CalibrationFit
@@ -154,6 +155,16 @@ class TaskRun:
         return self.state in (FINISHED, FAILED)
 
 
+@dataclass(frozen=True)
+class TurnRequest:
+    """The readings say the robot drives the loop the wrong way round (localization.direction): turn round,
+    then take ``belief`` (where the mirrored motion model puts the robot) as the filter's."""
+
+    time: float
+    belief: np.ndarray
+    log_factor: float
+
+
 @dataclass
 class MissionState:
     """Everything a run knows; written by behaviours, read by the runner and reports.
@@ -189,6 +200,9 @@ class MissionState:
     line_lost_crossing: bool = False  # a crossing ended off the patch without the line: search now
     lost_bend: TapeArc | None = None  # the arc the tape bent along where the line follower last lost it (None: straight)
     searching: bool = False  # a line search is moving the robot: patches seen meanwhile are not new
+    direction: DirectionCheck | None = None  # localization.direction: which way round the readings say it drives
+    turn_round: TurnRequest | None = None  # the readings came in reverse order: turn round (TurnRound)
+    updates_at_turn: int | None = None  # len(updates) when it last turned round (None: never)
     # localization and delivery
     updates: list[PatchUpdate] = field(default_factory=list)
     pending: DeliveryRecord | None = None

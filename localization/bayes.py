@@ -166,6 +166,14 @@ class LoopBayesFilter:
     def likelihood(self, reading: str) -> np.ndarray:
         return self._likelihood[reading]
 
+    def likelihoods(self) -> dict[str, np.ndarray]:
+        """p(z | x) over offices for every reading z (copies)."""
+        return {z: lik.copy() for z, lik in self._likelihood.items()}
+
+    def kernel(self, u: int) -> dict[int, float]:
+        """The state model's offset kernel p(d | u) (a copy)."""
+        return dict(self._transition[u])
+
     def predictive(self) -> dict[str, float]:
         """p(z) = sum_x p(z | x) bel(x) for every reading z, under the current belief."""
         return {z: float(lik @ self.belief) for z, lik in self._likelihood.items()}

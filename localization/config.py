@@ -44,6 +44,27 @@ class Mismatch(Strict):
     )
 
 
+class Direction(Strict):
+    """Notice when the robot drives the loop the other way round, and turn round.
+
+    A robot put down facing the wrong way follows the tape just as well but reads the colours in
+    reverse order: every reading contradicts the belief, and it circles without delivering. The
+    test (localization/direction.py) is a Bayes factor between the state model's kernel for the
+    control and the same kernel mirrored, over the last ``window`` readings.
+    """
+
+    window: Annotated[int, Field(ge=2, le=50)] = Field(
+        10, description="Readings the test looks at: the latest this many (the verdict waits for a full window)."
+    )
+    bayes_factor: Annotated[float, Field(gt=1.0, le=1e12)] = Field(
+        1e5, description="Turn round when the window is this many times likelier driven the other way. 1e5 over 10 "
+        "readings: no false turn in 2000 simulated 3-lap runs with 10% of readings wrong on lab.yaml's map."
+    )
+    angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(
+        1.5, description="Rate of the 180-degree turn in place (odometry), rad/s."
+    )
+
+
 class Odometry(Strict):
     """The distance driven between patches in the filter (localization/odometry.py).
 
@@ -119,4 +140,7 @@ class Localization(Strict):
     )
     mismatch: Mismatch | None = Field(
         None, description="Re-localize when a reading contradicts the belief, instead of delivering on it (off if unset)."
+    )
+    direction: Direction | None = Field(
+        None, description="Turn round when the colours come in the reverse of the map's order (off if unset)."
     )

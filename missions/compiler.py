@@ -10,6 +10,7 @@ holds runs, so the guard and the stop condition always take priority::
         Stale camera guard [-]: CameraStale? -> Halt (RUNNING)
         Finish [-]: MissionDone? -> Halt
         Deliver {-}: DeliveryPending? -> approach, turn left, pause, turn back, depart, finish
+        TurnRound (with localization.direction): the colours came in reverse order -> turn 180 degrees
         Read patch {-}: NewPatch? -> DoubleCheck -> BayesUpdate
         Cross patch {-}: OnPatch? -> CrossPatch
         Search line {-}: LineLost? -> SearchLine (with line_following.lost_line.search)
@@ -30,7 +31,8 @@ from behaviours.registry import BuildContext, build
 from behaviours.state import MissionState, PatchTracker, TaskRun
 from hal.errors import ConfigError
 from hal.sim.spacing import world_spacing
-from localization.bayes import LoopBayesFilter, start_prior, transition_from_rows
+from localization.bayes import CONTROLS, LoopBayesFilter, start_prior, transition_from_rows
+from localization.direction import DirectionCheck
 from missions import trees
 from missions.errors import MissionError
 from missions.loaded import LoadedMission
@@ -59,6 +61,10 @@ def new_state(mission: LoadedMission) -> MissionState:
     if loc.prior == "start":
         prior = start_prior(mission.n_offices, mission.start_before, loc.start_confidence)
     filt = LoopBayesFilter(mission.colours, transition, loc.measurement_model, prior=prior, uniform_mix=loc.uniform_mix)
+    direction = None
+    if loc.direction is not None:
+        direction = DirectionCheck(filt.likelihoods(), filt.kernel(CONTROLS[loc.control]), window=loc.direction.window,
+                                   bayes_factor=loc.direction.bayes_factor)
     pd = mission.spec.patch_detection
     tasks = [TaskRun(p.office, p.kind, p.text, p.optional, p.retries, p.on_failure_office) for p in mission.tasks]
     if mission.finish_office is not None:
@@ -67,6 +73,7 @@ def new_state(mission: LoadedMission) -> MissionState:
         tasks=tasks,
         tasks_ordered=mission.tasks_ordered,
         filter=filt,
+        direction=direction,
         targets=mission.targets,
         n_offices=mission.n_offices,
         tracker=PatchTracker(enter_frames=pd.enter_frames, clear_frames=pd.clear_frames),
@@ -193,6 +200,14 @@ def stale_camera_guard(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
                                        node(mission, "Halt", "Wait for camera")], memory=False)
 
 
+def turn_round_branch(mission: LoadedMission) -> list[py_trees.behaviour.Behaviour]:
+    """With ``localization.direction``: the colours came in reverse order, so turn round."""
+    if mission.spec.localization.direction is None:
+        return []
+    return [_seq("Turn round", [node(mission, "WrongWayRound", "Wrong way round?"),
+                                node(mission, "TurnRound", "Turn round")], memory=True)]
+
+
 def cross_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
     return _seq("Cross patch", [node(mission, "OnPatch", "On patch?"), node(mission, "CrossPatch", "Drive across")],
                 memory=True)
@@ -201,7 +216,14 @@ def cross_branch(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
 def compile_mission(mission: LoadedMission) -> CompiledMission:
     """The mission's tree: its ``tree:`` (YAML or a BT.CPP XML file), else the one its sections make."""
     if mission.spec.tree is not None:
-        return CompiledMission(mission, trees.build(tree_elements(mission), build_context(mission)))
+        root = trees.build(tree_elements(mission), build_context(mission))
+        types = {getattr(n, "node_type", None) for n in root.iterate()}
+        if mission.spec.localization.direction is not None and "BayesUpdate" in types and "TurnRound" not in types:
+            raise MissionError("the tree's BayesUpdate asks for a turn round when the colours come in reverse order, "
+                               "and no TurnRound node serves it; add WrongWayRound -> TurnRound (after the delivery "
+                               "branch) or leave localization.direction out",
+                               where=mission.where("localization", "direction"), field="localization.direction")
+        return CompiledMission(mission, root)
     return CompiledMission(mission, default_tree(mission))
 
 
@@ -233,7 +255,7 @@ def default_tree(mission: LoadedMission) -> py_trees.behaviour.Behaviour:
         name="Behave", memory=False,
         children=[*lift_branch(mission), stale_camera_guard(mission), finish,
                   task_branches(mission) if mission.tasks_ordered or mission.finish_office is not None
-                  else delivery_branch(mission), read_patch,
+                  else delivery_branch(mission), *turn_round_branch(mission), read_patch,
                   cross_branch(mission), *search_branch(mission), node(mission, "FollowLine", "Follow line")]
     )
     return _seq(spec.name or "Mission", [node(mission, "Perceive", "Perceive"), behave], memory=False)

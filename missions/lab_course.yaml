@@ -58,6 +58,9 @@ localization:
   mismatch:               # a reading the belief says is very unlikely: re-localize, deliver only after 3 agree
     min_evidence_ratio: 0.15
     relocalize_mix: 0.5
+  direction:              # colours in the reverse of the map's order (put down facing the other way): turn round
+    window: 10            # the latest 10 readings ...
+    bayes_factor: 1.0e+5  # ... 1e5 times likelier driven the other way round
   odometry:               # the distance driven between patches against the Gazebo ground's patch spacing
     spacing_m: world      # (on a robot: colours alone)
 

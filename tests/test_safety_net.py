@@ -18,7 +18,7 @@ from emulators.rig import drive, wait_for
 
 from behaviours.localize import BayesUpdate
 from behaviours.registry import node_types
-from behaviours.state import MissionState
+from behaviours.state import MissionState, TurnRequest
 from hal.real.diffdrive import LSB_PER_MPS, XM430_VELOCITY_LIMIT, wheel_speeds
 from localization.bayes import Estimate
 from localization.config import Localization
@@ -279,6 +279,8 @@ def test_pre_empting_a_motion_node_leaves_a_zero_command(type_name: str) -> None
                 rig.tick(py_trees.behaviours.Running("wait"))
         leaf = node(rig.mission, type_name, type_name, **BUSY.get(type_name, {}))
         rig.setup(leaf)
+        if type_name == "TurnRound":  # asked to turn round, as BayesUpdate does when the colours come reversed
+            rig.state.turn_round = TurnRequest(0.0, np.full(rig.state.n_offices, 1.0 / rig.state.n_offices), 20.0)
         for _ in range(5):
             assert rig.tick(leaf) == Status.RUNNING, f"{type_name} finished: give it settings in BUSY"
         if type_name not in STILL:

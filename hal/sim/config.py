@@ -311,6 +311,12 @@ class SimSpec(Strict):
     noise_sigma: NonNegative = Field(3.0, description="Per-pixel Gaussian noise, grey levels.")
     edge_blur_m: NonNegative = Field(0.01, description="Colour mixing width at patch and tape edges.")
     start_offset_m: NonNegative = Field(0.3, description="Generated worlds: start this far before the first office.")
+    start_facing: Literal["along", "against"] = Field(
+        "along", description="Put the robot down facing along the map's driving order, or against it (a mistake "
+        "to rehearse: with localization.direction the robot turns round once the colours say so). Generated worlds "
+        "mirror the start: start_offset_m past office start_before - 1, the first office it then meets; drawn "
+        "worlds turn the robot round where their start is."
+    )
     camera: SimCamera = Field(SimCamera(), description="Simulated lens effects (the camera itself: robot.camera).")
     drive: SimDrive = Field(SimDrive(), description="Drive limits and imperfections.")
     faults: SimFaults = Field(SimFaults(), description="Injected faults.")

@@ -186,7 +186,10 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
             field="sim.world",
         )
 
-    s0 = centres[start_before] - g.patch_length_m / 2 - sim.start_offset_m
+    if sim.start_facing == "against":  # mirrored: start_offset_m past office start_before - 1, the first one it meets
+        s0 = centres[(start_before - 1) % n] + g.patch_length_m / 2 + sim.start_offset_m
+    else:
+        s0 = centres[start_before] - g.patch_length_m / 2 - sim.start_offset_m
     steps = max(int(round(loop.total / PATH_STEP_M)), 8)
     path, _ = loop.at(s0 + np.arange(steps) * (loop.total / steps))
     start_xy, start_heading = loop.at(s0)
@@ -225,6 +228,7 @@ def generated_world(offices: list[str], start_before: int, sim: SimSpec, where: 
         metres_per_px=res,
         path=path,
         patches=patches,
-        start_pose=(float(start_xy[0]), float(start_xy[1]), float(start_heading)),
+        start_pose=(float(start_xy[0]), float(start_xy[1]),
+                    float(start_heading) + (math.pi if sim.start_facing == "against" else 0.0)),
         office_label=label,
     )

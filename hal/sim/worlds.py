@@ -6,6 +6,7 @@ mission file describes; palette checks live here because both kinds paint with i
 
 from __future__ import annotations
 
+import math
 import pathlib
 
 from hal.errors import ConfigError
@@ -53,4 +54,7 @@ def build_world(
         world = image_world(offices, start_before, sim, pathlib.Path(base_dir), where=mission_file)
     if sim.randomize is not None:  # a random lab's floor texture: speckle, seams, scuffs, glare spots
         world.floor = paint_texture(world.floor, world.metres_per_px, sim.randomize)
+    if sim.start_facing == "against" and not isinstance(sim.world, GeneratedWorld):  # turned round on the spot
+        x, y, heading = world.start_pose  # (a generated world mirrors the start: hal/sim/world_generated.py)
+        world.start_pose = (x, y, math.remainder(heading + math.pi, 2.0 * math.pi))
     return world

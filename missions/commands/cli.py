@@ -107,6 +107,11 @@ class Progress:
             return "line lost"
         if kind == "relocalize":
             return f"read {data['reading']}, which the belief said was very unlikely: re-localizing"
+        if kind == "wrong_way_round":
+            return (f"the last {data['readings']} colours came in reverse order: driving the loop the wrong way round, "
+                    f"turning round at office {labels[data['office']]}{true_text}")
+        if kind == "turned_round":
+            return f"turned round ({data['turned_deg']:.0f} deg); deliveries wait for fresh readings"
         if kind == "search_started":
             return "searching for the line: " + ", ".join(data.get("legs", []))
         if kind == "search_done":
