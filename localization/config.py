@@ -58,7 +58,8 @@ class Direction(Strict):
     )
     bayes_factor: Annotated[float, Field(gt=1.0, le=1e12)] = Field(
         1e5, description="Turn round when the window is this many times likelier driven the other way. 1e5 over 10 "
-        "readings: no false turn in 2000 simulated 3-lap runs with 10% of readings wrong on lab.yaml's map."
+        "readings on lab.yaml's map: no false turn in 2000 three-lap sequences driven the right way with 10% of "
+        "readings wrong, and found in 490 of 500 driven the wrong way (benchmarks/wrong_way.py)."
     )
     angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(
         1.5, description="Rate of the 180-degree turn in place (odometry), rad/s."

@@ -54,6 +54,7 @@ class DirectionCheck:
         self.n = len(next(iter(self._likelihood.values())))
         self._kernel = {int(k): float(p) for k, p in kernel.items() if p > 0.0}
         self._mirrored = {-k: p for k, p in self._kernel.items()}
+        self._moves = (_transition_matrix(self._kernel, self.n), _transition_matrix(self._mirrored, self.n))
         self.window = window
         self.log_threshold = math.log(bayes_factor)
         self._readings: deque[str] = deque(maxlen=window)
@@ -71,24 +72,29 @@ class DirectionCheck:
         """Add ``reading`` (a colour the filter was updated with) and test the window."""
         if reading in self._likelihood and self._likelihood[reading].any():  # a reading no office gives says nothing
             self._readings.append(reading)
-        ours, _ = self._log_likelihood(self._kernel)
-        theirs, belief = self._log_likelihood(self._mirrored)
+        ours, _ = self._log_likelihood(self._moves[0])
+        theirs, belief = self._log_likelihood(self._moves[1])
         log_factor = theirs - ours
         full = len(self._readings) == self.window
         return DirectionVerdict(len(self._readings), log_factor,
                                 self.observable and full and log_factor >= self.log_threshold, belief)
 
-    def _log_likelihood(self, kernel: Mapping[int, float]) -> tuple[float, np.ndarray]:
+    def _log_likelihood(self, move: np.ndarray) -> tuple[float, np.ndarray]:
         belief = np.full(self.n, 1.0 / self.n)
         total = 0.0
         for z in self._readings:
-            predicted = np.zeros(self.n)
-            for offset, p in kernel.items():
-                predicted += p * np.roll(belief, offset)
-            posterior = self._likelihood[z] * predicted
+            posterior = self._likelihood[z] * (move @ belief)
             evidence = float(posterior.sum())
             if not evidence > 0.0:
                 return -math.inf, belief
             total += math.log(evidence)
             belief = (1.0 - MIX) * posterior / evidence + MIX / self.n
         return total, belief
+
+
+def _transition_matrix(kernel: Mapping[int, float], n: int) -> np.ndarray:
+    """(N, N) ``M`` with ``M @ belief`` the prediction ``sum_d p(d) roll(belief, d)`` on the ring."""
+    out = np.zeros((n, n))
+    for offset, p in kernel.items():
+        out += p * np.roll(np.eye(n), offset, axis=0)
+    return out
