@@ -54,7 +54,7 @@ class DirectionCheck:
         self.n = len(next(iter(self._likelihood.values())))
         self._kernel = {int(k): float(p) for k, p in kernel.items() if p > 0.0}
         self._mirrored = {-k: p for k, p in self._kernel.items()}
-        self._moves = (_transition_matrix(self._kernel, self.n), _transition_matrix(self._mirrored, self.n))
+        self._moves = (_Move(self._kernel, self.n), _Move(self._mirrored, self.n))
         self.window = window
         self.log_threshold = math.log(bayes_factor)
         self._readings: deque[str] = deque(maxlen=window)
@@ -79,11 +79,11 @@ class DirectionCheck:
         return DirectionVerdict(len(self._readings), log_factor,
                                 self.observable and full and log_factor >= self.log_threshold, belief)
 
-    def _log_likelihood(self, move: np.ndarray) -> tuple[float, np.ndarray]:
+    def _log_likelihood(self, move: _Move) -> tuple[float, np.ndarray]:
         belief = np.full(self.n, 1.0 / self.n)
         total = 0.0
         for z in self._readings:
-            posterior = self._likelihood[z] * (move @ belief)
+            posterior = self._likelihood[z] * move.predict(belief)
             evidence = float(posterior.sum())
             if not evidence > 0.0:
                 return -math.inf, belief
@@ -92,9 +92,15 @@ class DirectionCheck:
         return total, belief
 
 
-def _transition_matrix(kernel: Mapping[int, float], n: int) -> np.ndarray:
-    """(N, N) ``M`` with ``M @ belief`` the prediction ``sum_d p(d) roll(belief, d)`` on the ring."""
-    out = np.zeros((n, n))
-    for offset, p in kernel.items():
-        out += p * np.roll(np.eye(n), offset, axis=0)
-    return out
+
+class _Move:
+    """The prediction ``sum_d p(d) roll(belief, d)`` on the ring as one gather and one small product:
+    O(N K) for K offsets (a dense (N, N) matrix would cost O(N^2): 1000 offices, 1000x more)."""
+
+    def __init__(self, kernel: Mapping[int, float], n: int) -> None:
+        offsets = list(kernel)
+        self.weights = np.array([kernel[k] for k in offsets])
+        self.sources = (np.arange(n)[None, :] - np.array(offsets)[:, None]) % n  # roll(b, d)[x] = b[x - d]
+
+    def predict(self, belief: np.ndarray) -> np.ndarray:
+        return self.weights @ belief[self.sources]

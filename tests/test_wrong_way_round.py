@@ -15,6 +15,7 @@ import yaml
 
 from localization.direction import DirectionCheck
 from missions.backends import open_backend
+from missions.commands.sweep import run_one
 from missions.compiler import compile_mission
 from missions.errors import MissionError
 from missions.loader import load_mission, load_mission_text
@@ -96,9 +97,9 @@ def test_without_the_direction_test_it_circles_the_wrong_way_and_never_delivers(
 
 
 def test_the_turn_round_works_in_a_drawn_world_turned_round_on_its_start() -> None:
-    s, events = run(against(ROOT / "missions" / "lab_course.yaml"), 300.0)
+    s = run_one(against(ROOT / "missions" / "lab_course.yaml"), 1, max_time_s=300.0)  # a sweep's row
     assert s["outcome"] == "completed" and not s["false_deliveries"] and not s["missed_targets"], s["reason"]
-    assert sum(kind == "turned_round" for _, kind, _ in events) == 1
+    assert s["turns_round"] == 1
 
 
 def test_a_tree_that_asks_for_turns_but_cannot_make_them_is_a_located_error(tmp_path: Path) -> None:

@@ -123,6 +123,7 @@ def faults(rows: list[dict]) -> dict[str, Any]:
                 "unsafe": sum(not (r["recovered"] or r["failed_cleanly"]) for r in rs),
                 "false_deliveries": sum(r["false_deliveries"] for r in rs),
                 "relocalizations": sum(r["relocalizations"] for r in rs), "searches": sum(r["searches"] for r in rs),
+                "turns_round": sum(r.get("turns_round", 0) for r in rs),  # rows from before localization.direction: 0
             }
     return dict(out)
 

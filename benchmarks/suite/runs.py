@@ -46,7 +46,7 @@ def mission_row(mission: LoadedMission, seed: int, *, world: Any = None, max_tim
         "false_deliveries": len(s["false_deliveries"]), "missed_targets": len(s["missed_targets"]),
         "exact": s["exact"], "offices_to_localize": s["offices_to_localize"], "readings": len(s["readings"]),
         "sim_time_s": s["sim_time_s"], "wall_time_s": s["wall_time_s"],
-        "relocalizations": s["relocalizations"], "searches": s["searches"],
+        "relocalizations": s["relocalizations"], "searches": s["searches"], "turns_round": s["turns_round"],
         "stopped_at_end": s["stopped_at_end"], "within_limits": s["within_limits"],
         "cpu_s": round(time.process_time() - c0, 3),
     }
@@ -123,6 +123,6 @@ def fault_row(mission: LoadedMission, seed: int, *, world: Any = None, max_time_
         "seed": seed, "outcome": s["outcome"], "reason": s["reason"], "recovered": recovered,
         "failed_cleanly": safe and not recovered, "false_deliveries": len(s["false_deliveries"]),
         "stopped_at_end": s["stopped_at_end"], "sim_time_s": s["sim_time_s"], "wall_time_s": s["wall_time_s"],
-        "relocalizations": s["relocalizations"], "searches": s["searches"],
+        "relocalizations": s["relocalizations"], "searches": s["searches"], "turns_round": s["turns_round"],
         "cpu_s": round(time.process_time() - c0, 3),
     }

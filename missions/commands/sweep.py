@@ -47,7 +47,8 @@ def run_one(mission: LoadedMission, seed: int, *, world: Any = None, max_time_s:
 
     ``world`` is the mission's simulated world if already built (it depends on the mission only, not
     on the seed, so runs of one mission can share it). The extra fields: ``exact`` (completed, every
-    delivery at its true target, none missed), ``relocalizations``, ``searches`` (line searches),
+    delivery at its true target, none missed), ``relocalizations``, ``turns_round`` (the colours came
+    in reverse order: localization.direction), ``searches`` (line searches),
     ``stopped_at_end`` (the last command was zero) and ``within_limits`` (no command past the
     robot's speed limits).
     """
@@ -64,6 +65,7 @@ def run_one(mission: LoadedMission, seed: int, *, world: Any = None, max_time_s:
     s.update({
         "exact": s["outcome"] == "completed" and not s["false_deliveries"] and not s["missed_targets"],
         "relocalizations": events.count("relocalize"),
+        "turns_round": events.count("turned_round"),  # localization.direction: driving the loop the wrong way
         "searches": events.count("search_started"),
         "stopped_at_end": bool(log) and tuple(log[-1][1:]) == (0.0, 0.0),
         "within_limits": all(abs(a) <= hal.max_linear and abs(b) <= hal.max_angular for _, a, b in log),
