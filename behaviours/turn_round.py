@@ -21,6 +21,7 @@ import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
 from behaviours.motion import wrap_angle
+from behaviours.state import TurnRequest
 
 Status = py_trees.common.Status
 
@@ -44,12 +45,18 @@ class TurnRound(MissionBehaviour):
         self._turned = 0.0
         self._last = 0.0
         self._start = 0.0
+        self._serving: TurnRequest | None = None  # the request the angle so far was turned for
 
     def initialise(self) -> None:
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry to turn round on")
-        self._turned, self._last, self._start = 0.0, odo.theta, self.hal.now()
+        self._start = self.hal.now()
+        if self.state.turn_round is None or self.state.turn_round is not self._serving:
+            self._serving = self.state.turn_round
+            self._turned, self._last = 0.0, odo.theta
+        # else: pre-empted mid-turn (the stale-camera guard) and back: the half turn goes on from where it
+        # stopped, counting whatever the robot turned meanwhile; starting again would turn it past the tape
 
     def update(self) -> Status:
         state = self.state
@@ -68,7 +75,7 @@ class TurnRound(MissionBehaviour):
             return Status.RUNNING
         self.hal.stop()
         state.filter.belief = request.belief.copy()
-        state.turn_round = None
+        state.turn_round = self._serving = None
         state.updates_at_turn = len(state.updates)
         state.reading_distance = None  # the turn moved the camera back along the loop
         state.doubt = None

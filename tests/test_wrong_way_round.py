@@ -68,9 +68,10 @@ def test_a_map_that_reads_the_same_both_ways_round_never_says_reversed() -> None
     assert not lab_check(kernel={-1: 0.03, 0: 0.94, 1: 0.03}).observable  # 'stay': no direction to tell
 
 
-def against(mission: Path = LAB, **localization: object) -> object:
+def against(mission: Path = LAB, faults: dict | None = None, **localization: object) -> object:
     data = yaml.safe_load(mission.read_text())
     data["sim"]["start_facing"] = "against"
+    data["sim"]["faults"] = faults or {}
     data["localization"].update(localization)
     return load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{mission} (put down against)", base_path=mission)
 
@@ -89,6 +90,17 @@ def test_put_down_against_the_map_the_robot_turns_round_and_delivers_everything(
     asked = [data for _, kind, data in events if kind == "wrong_way_round"]
     assert len(turns) == len(asked) == 1 and asked[0]["office"] == asked[0]["true_office"]
     assert abs(turns[0]["turned_deg"] - 180.0) < 2.0 and s["last_command"] == [0.0, 0.0]
+
+
+def test_a_camera_dropout_mid_turn_pauses_the_half_turn_and_it_goes_on_from_there() -> None:
+    # the turn runs from 47.7 s to 50.5 s; frames stop at 48.8 s, the stale-camera guard holds the wheels
+    s, events = run(against(faults={"camera_dropouts": [{"at_s": 48.8, "duration_s": 1.0}]}), 300.0)
+    guarded = [t for t, kind, data in events if kind == "guard_triggered"]
+    asked = [t for t, kind, _ in events if kind == "wrong_way_round"]
+    turned = [t for t, kind, _ in events if kind == "turned_round"]
+    assert len(asked) == len(turned) == len(guarded) == 1 and asked[0] < guarded[0] < turned[0]  # paused mid-turn
+    assert s["outcome"] == "completed" and s["delivered"] == [6, 8, 4], s["reason"]  # started again, it turned
+    assert not any(kind == "search_started" for _, kind, _ in events)  # past the tape and searched: failed
 
 
 def test_without_the_direction_test_it_circles_the_wrong_way_and_never_delivers() -> None:
