@@ -305,7 +305,7 @@ register(NodeType("CrossPatch", CrossPatch, lambda n, p, c: CrossPatch(n, p), Cr
                   summary="straight across a patch until the tape is back"))
 register(NodeType("SearchLine", SearchLine, lambda n, p, c: SearchLine(n, p, c.sections.perception.line), LineSearch,
                   "line_following.lost_line.search",
-                  reads=("line_lost_crossing", "line_seen", "line", "frame", "new_frame", "lost_bend"),
+                  reads=("line_lost_crossing", "line_seen", "line", "frame", "new_frame", "lost_bend", "updates_at_turn"),
                   writes=("line_lost_crossing", "searching", "search_moved", "searched", "failure", "events"),
                   summary="back up, sweep, drive on"))
 register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNode(n, p), DoubleCheck, "double_check",

@@ -138,11 +138,19 @@ class SearchLine(MissionBehaviour):
         self._paused: tuple[float, float, float] | None = None  # odometry x, y and time a search was cut short
         self._along: float | None = None  # odometry heading while the line was followed, before this place's first search
         self._bend: TapeArc | None = None  # the arc the tape bent along where this place's line was first lost
+        self._found_mark: int | None = None  # state.updates_at_turn when the last search found the line ...
+        self._paused_mark: int | None = None  # ... and when a search was cut short
 
     def setup(self, **kwargs: object) -> None:
         super().setup(**kwargs)
         self._found_at, self._repeats, self._paused, self._along = None, 0, None, None
         self._bend = None
+        self._found_mark = self._paused_mark = None
+
+    def _turned_round(self, mark: int | None) -> bool:
+        """The robot turned round (localization.direction) since ``mark`` (a search found the line, or paused):
+        lost at the same place, it meets it from the other side, so it is neither a repeat nor a resume."""
+        return self.state.updates_at_turn != mark
 
     def initialise(self) -> None:
         state = self.state
@@ -153,7 +161,8 @@ class SearchLine(MissionBehaviour):
         now = self.hal.now()
         paused, self._paused = self._paused, None
         # a crossing that came off its patch without the line is a new place to search from (its own legs)
-        if paused is not None and self._legs and not from_crossing and self._resumes(paused, odo.x, odo.y, now):
+        if (paused is not None and self._legs and not from_crossing and not self._turned_round(self._paused_mark)
+                and self._resumes(paused, odo.x, odo.y, now)):
             self._crept, self._creeping = 0.0, False  # the legs left, from the leg's own origin and heading
             state.searching = self._legs[0][0] != "ahead"
             state.searched = True
@@ -162,7 +171,7 @@ class SearchLine(MissionBehaviour):
             self.feedback_message = "searching for the line"
             return
         if (self._found_at is not None and math.dist(self._found_at[:2], (odo.x, odo.y)) < REPEAT_RADIUS_M
-                and now - self._found_at[2] < REPEAT_WITHIN_S):
+                and now - self._found_at[2] < REPEAT_WITHIN_S and not self._turned_round(self._found_mark)):
             self._repeats += 1
         else:
             self._repeats = 0
@@ -248,7 +257,7 @@ class SearchLine(MissionBehaviour):
                 self.hal.command(self.cfg.speed, self.cfg.angular_speed * offset)
                 return Status.RUNNING
         if offset is not None and abs(offset) <= CENTRED:
-            self._found_at = (odo.x, odo.y, self.hal.now())
+            self._found_at, self._found_mark = (odo.x, odo.y, self.hal.now()), state.updates_at_turn
             state.event(self.hal.now(), "search_done", found=True)
             return Status.SUCCESS
         if offset is not None and self._crept < CREEP_M:  # in view at one side: creep towards it
@@ -328,6 +337,7 @@ class SearchLine(MissionBehaviour):
         if new_status == Status.INVALID and self.status == Status.RUNNING and self._hal is not None:
             odo = self._hal.odometry()  # cut short by another branch: the next search may go on with it
             self._paused = None if odo is None else (odo.x, odo.y, self._hal.now())
+            self._paused_mark = self._state.updates_at_turn if self._state is not None else None
         if self._state is not None:
             self._state.searching = False
         super().terminate(new_status)

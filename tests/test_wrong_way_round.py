@@ -103,6 +103,18 @@ def test_a_camera_dropout_mid_turn_pauses_the_half_turn_and_it_goes_on_from_ther
     assert not any(kind == "search_started" for _, kind, _ in events)  # past the tape and searched: failed
 
 
+def test_a_search_at_a_place_met_again_after_turning_round_is_not_a_repeat() -> None:
+    # an orange stain after office 3: driving backwards, the crossing ends off the tape and a search finds it;
+    # turned round, the robot meets the stain again from the other side 20 s later, within the 0.5 m and
+    # 30 s a repeat is counted in: taken for a repeat, the search drove straight on past it and failed
+    stain = {"false_patches": [{"after_office": 3, "at": 0.545, "colour": "orange"}]}
+    s, events = run(against(faults=stain), 300.0)
+    turned = next(t for t, kind, _ in events if kind == "turned_round")
+    after = [data for t, kind, data in events if kind == "search_started" and t > turned]
+    assert after and all(data["repeat"] == 0 for data in after)
+    assert s["outcome"] == "completed" and s["delivered"] == [6, 8, 4], s["reason"]
+
+
 def test_without_the_direction_test_it_circles_the_wrong_way_and_never_delivers() -> None:
     s, events = run(against(direction=None), 120.0)  # what localization.direction fixes
     assert s["delivered"] == [] and sum(kind == "relocalize" for _, kind, _ in events) >= 10
