@@ -286,8 +286,8 @@ register(NodeType("LineLost", LineLost, lambda n, p, c: LineLost(n, p.after_s), 
 register(NodeType("Lifted", Lifted, lambda n, p, c: Lifted(n, p), LiftDetection, "safety.lift",
                   writes=("lifted", "events"), condition=True, summary="the IMU says the robot is off the floor"))
 register(NodeType("WhileLifted", WhileLifted, lambda n, p, c: WhileLifted(n), reads=("tracker", "pending", "updates"),
-                  writes=("lifted", "pending", "tasks", "filter", "updates_at_lift", "line_seen", "line_lost_crossing", "turn_round", "direction",
-                          "tracker", "events"),
+                  writes=("lifted", "pending", "tasks", "filter", "updates_at_lift", "line_seen", "line_lost_crossing",
+                          "turn_round", "direction", "tracker", "events"),
                   summary="wheels at zero; the belief, a pending delivery and the last line sighting go"))
 def _follow_line(name: str, cfg: LineFollowing, context: BuildContext) -> FollowLine:
     """With error 'm' the line is read through the mission's camera (robot.camera) at its line band."""

@@ -1,6 +1,6 @@
 """How often does the direction test (localization.direction) fire wrongly, and how soon does it fire rightly?
 
-    python benchmarks/wrong_way.py            # lab.yaml's map and models; about 1 minute
+    python benchmarks/wrong_way.py            # lab.yaml's map and models; about 6 minutes
 
 Sequences of readings drawn on lab.yaml's map with its measurement model's alphabet: the robot
 moves one office per patch (two with probability ``miss``, none with ``miss / 2``) and a reading
@@ -26,6 +26,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from localization.bayes import LoopBayesFilter  # noqa: E402
 from localization.direction import DirectionCheck  # noqa: E402
 
 SETTINGS = [(6, 1e2), (8, 1e3), (8, 1e4), (10, 1e4), (10, 1e5)]
@@ -35,14 +36,12 @@ RIGHT_WAY_RUNS = 2000
 WRONG_WAY_RUNS = 500
 
 
-def lab_models() -> tuple[list[str], dict[str, np.ndarray], dict[int, float], list[str]]:
+def lab_models() -> tuple[list[str], LoopBayesFilter, list[str]]:
     data = yaml.safe_load((ROOT / "missions" / "lab.yaml").read_text())
     offices = data["map"]["offices"]
     model = data["localization"]["measurement_model"]
-    readings = sorted({z for row in model.values() for z in row})
-    likelihood = {z: np.array([model[c][z] for c in offices]) for z in readings}
     sm = data["localization"]["state_model"]
-    return offices, likelihood, dict(zip(sm["offsets"], sm["forward"])), sorted(model)
+    return offices, LoopBayesFilter(offices, {+1: dict(zip(sm["offsets"], sm["forward"]))}, model), sorted(model)
 
 
 def first_reversed(rng: np.random.Generator, check: DirectionCheck, offices: list[str], colours: list[str],
@@ -61,13 +60,13 @@ def first_reversed(rng: np.random.Generator, check: DirectionCheck, offices: lis
 
 
 def main() -> int:
-    offices, likelihood, kernel, colours = lab_models()
+    offices, filt, colours = lab_models()
     t0 = time.time()
     rows = []
     for window, factor in SETTINGS:
         for misread, miss in ERRORS:
             rng = np.random.default_rng(2026)
-            make = lambda: DirectionCheck(likelihood, kernel, window=window, bayes_factor=factor)  # noqa: E731
+            make = lambda: DirectionCheck(filt, +1, window=window, bayes_factor=factor)  # noqa: E731
             false = sum(first_reversed(rng, make(), offices, colours, +1, misread, miss) is not None
                         for _ in range(RIGHT_WAY_RUNS))
             found = [first_reversed(rng, make(), offices, colours, -1, misread, miss) for _ in range(WRONG_WAY_RUNS)]

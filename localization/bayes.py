@@ -11,6 +11,7 @@ keeps the predicted belief and counts the event.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Mapping, Sequence
@@ -60,6 +61,7 @@ class LoopBayesFilter:
         if self.n < 1:
             raise ValueError("the map needs at least one office")
         self._transition = {u: dict(k) for u, k in transition.items()}
+        self._sources: dict[int, np.ndarray] = {}  # offset d -> (x - d) mod N: np.roll(b, d) is b[sources[d]]
         readings = sorted({z for row in measurement.values() for z in row})
         self._likelihood = {
             z: np.array([measurement[c][z] for c in office_colours], dtype=float) for z in readings
@@ -85,9 +87,26 @@ class LoopBayesFilter:
         out = np.zeros(self.n)
         for offset, p in kernel.items():
             if p:
-                out += p * np.roll(self.belief, offset)
+                out += p * self.belief[self._source(offset)]  # np.roll(belief, offset), without its overhead
         self.belief = self._normalised(out)
         return self.belief
+
+    def _source(self, offset: int) -> np.ndarray:
+        source = self._sources.get(offset)
+        if source is None:
+            source = self._sources[offset] = (np.arange(self.n) - offset) % self.n
+            source.flags.writeable = False
+        return source
+
+    def moving_by(self, kernel: Mapping[int, float], *, uniform_mix: float) -> LoopBayesFilter:
+        """A filter over the same offices and readings, at a uniform belief, that predicts with ``kernel``
+        whatever the control (localization/direction.py: the mission's kernel against its mirror image)."""
+        other = copy.copy(self)
+        other._transition = {u: dict(kernel) for u in CONTROLS.values()}
+        other.uniform_mix = float(uniform_mix)
+        other._prior = np.full(self.n, 1.0 / self.n)
+        other.reset()
+        return other
 
     def predict_distance(self, u: int, distance: float, model: SpacingModel, reading: str, *,
                          extra_sigma_m: float = 0.0, allow_not_an_office: bool = True,

@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+
+from localization.bayes import LoopBayesFilter
 
 #: Uniform belief mixed in after each update of the two window filters, so that one reading no
 #: colour model expects (a zero in the measurement model) cannot zero a sequence's likelihood.
@@ -44,17 +45,16 @@ class DirectionVerdict:
 class DirectionCheck:
     """Compares the mission's motion kernel with its mirror image on the latest readings."""
 
-    def __init__(self, likelihood: Mapping[str, np.ndarray], kernel: Mapping[int, float], *, window: int,
-                 bayes_factor: float) -> None:
+    def __init__(self, filt: LoopBayesFilter, u: int, *, window: int, bayes_factor: float) -> None:
+        """``filt``: the mission's filter (its offices, readings and state model); ``u``: its control."""
         if window < 2:
             raise ValueError(f"window must be at least 2 readings, got {window}")
         if not bayes_factor > 1.0:
             raise ValueError(f"bayes_factor must be above 1, got {bayes_factor}")
-        self._likelihood = {z: np.asarray(v, dtype=float) for z, v in likelihood.items()}
-        self.n = len(next(iter(self._likelihood.values())))
-        self._kernel = {int(k): float(p) for k, p in kernel.items() if p > 0.0}
+        self._kernel = {int(k): float(p) for k, p in filt.kernel(u).items() if p > 0.0}
         self._mirrored = {-k: p for k, p in self._kernel.items()}
-        self._moves = (_Move(self._kernel, self.n), _Move(self._mirrored, self.n))
+        self._filters = (filt.moving_by(self._kernel, uniform_mix=MIX), filt.moving_by(self._mirrored, uniform_mix=MIX))
+        self._readable = {z for z, lik in filt.likelihoods().items() if lik.any()}  # a reading no office gives says nothing
         self.window = window
         self.log_threshold = math.log(bayes_factor)
         self._readings: deque[str] = deque(maxlen=window)
@@ -70,37 +70,23 @@ class DirectionCheck:
 
     def observe(self, reading: str) -> DirectionVerdict:
         """Add ``reading`` (a colour the filter was updated with) and test the window."""
-        if reading in self._likelihood and self._likelihood[reading].any():  # a reading no office gives says nothing
+        if reading in self._readable:
             self._readings.append(reading)
-        ours, _ = self._log_likelihood(self._moves[0])
-        theirs, belief = self._log_likelihood(self._moves[1])
+        ours, _ = self._log_likelihood(self._filters[0])
+        theirs, belief = self._log_likelihood(self._filters[1])
         log_factor = theirs - ours
         full = len(self._readings) == self.window
         return DirectionVerdict(len(self._readings), log_factor,
                                 self.observable and full and log_factor >= self.log_threshold, belief)
 
-    def _log_likelihood(self, move: _Move) -> tuple[float, np.ndarray]:
-        belief = np.full(self.n, 1.0 / self.n)
+    def _log_likelihood(self, filt: LoopBayesFilter) -> tuple[float, np.ndarray]:
+        """ln p(window) under ``filt``'s kernel, from a uniform belief, and the belief after the window."""
+        filt.reset()
         total = 0.0
         for z in self._readings:
-            posterior = self._likelihood[z] * move.predict(belief)
-            evidence = float(posterior.sum())
-            if not evidence > 0.0:
-                return -math.inf, belief
-            total += math.log(evidence)
-            belief = (1.0 - MIX) * posterior / evidence + MIX / self.n
-        return total, belief
-
-
-
-class _Move:
-    """The prediction ``sum_d p(d) roll(belief, d)`` on the ring as one gather and one small product:
-    O(N K) for K offsets (a dense (N, N) matrix would cost O(N^2): 1000 offices, 1000x more)."""
-
-    def __init__(self, kernel: Mapping[int, float], n: int) -> None:
-        offsets = list(kernel)
-        self.weights = np.array([kernel[k] for k in offsets])
-        self.sources = (np.arange(n)[None, :] - np.array(offsets)[:, None]) % n  # roll(b, d)[x] = b[x - d]
-
-    def predict(self, belief: np.ndarray) -> np.ndarray:
-        return self.weights @ belief[self.sources]
+            filt.predict(+1)  # ``filt`` predicts with its one kernel whatever the control
+            filt.update(z)
+            if not filt.last_evidence > 0.0:
+                return -math.inf, filt.belief.copy()
+            total += math.log(filt.last_evidence)
+        return total, filt.belief.copy()

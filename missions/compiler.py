@@ -63,7 +63,7 @@ def new_state(mission: LoadedMission) -> MissionState:
     filt = LoopBayesFilter(mission.colours, transition, loc.measurement_model, prior=prior, uniform_mix=loc.uniform_mix)
     direction = None
     if loc.direction is not None:
-        direction = DirectionCheck(filt.likelihoods(), filt.kernel(CONTROLS[loc.control]), window=loc.direction.window,
+        direction = DirectionCheck(filt, CONTROLS[loc.control], window=loc.direction.window,
                                    bayes_factor=loc.direction.bayes_factor)
     pd = mission.spec.patch_detection
     tasks = [TaskRun(p.office, p.kind, p.text, p.optional, p.retries, p.on_failure_office) for p in mission.tasks]

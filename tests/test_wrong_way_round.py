@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from localization.bayes import LoopBayesFilter
 from localization.direction import DirectionCheck
 from missions.backends import open_backend
 from missions.commands.sweep import run_one
@@ -29,13 +30,11 @@ COLOURS = ["blue", "green", "yellow", "orange"]
 
 
 def lab_check(offices: list[str] = OFFICES, kernel: dict[int, float] | None = None) -> DirectionCheck:
-    model = LAB_DATA["localization"]["measurement_model"]
-    readings = [*COLOURS, "nothing"]
-    likelihood = {z: np.array([model[c][z] for c in offices]) for z in readings}
     sm = LAB_DATA["localization"]["state_model"]
     kernel = kernel if kernel is not None else dict(zip(sm["offsets"], sm["forward"]))
+    filt = LoopBayesFilter(offices, {+1: kernel}, LAB_DATA["localization"]["measurement_model"])
     direction = LAB_DATA["localization"]["direction"]
-    return DirectionCheck(likelihood, kernel, window=direction["window"], bayes_factor=direction["bayes_factor"])
+    return DirectionCheck(filt, +1, window=direction["window"], bayes_factor=direction["bayes_factor"])
 
 
 def test_colours_read_in_reverse_order_say_so_and_where_the_robot_is() -> None:
