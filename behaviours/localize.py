@@ -163,7 +163,7 @@ class BayesUpdate(MissionBehaviour):
         verdict = state.direction.observe(colour)
         if not verdict.reversed or state.turn_round is not None:
             return state.turn_round is not None
-        state.turn_round = TurnRequest(now, verdict.belief.copy(), verdict.log_factor)
+        state.turn_round = TurnRequest(now, verdict.belief.copy(), verdict.log_factor, verdict.readings)
         truth = self.hal.ground_truth()
         office = int(verdict.belief.argmax())
         state.event(now, "wrong_way_round", log_factor=round(verdict.log_factor, 3), readings=verdict.readings,
@@ -221,13 +221,20 @@ class BayesUpdate(MissionBehaviour):
         return odometry.search_sigma_m if state.search_moved or state.searched else 0.0  # type: ignore[union-attr]
 
     def _agreeing_readings(self) -> int:
-        """Readings the delivery guard counts: all of them, or those since the last mismatch,
-        and never any from before the robot was last lifted or turned round."""
+        """Readings the delivery guard counts: all of them, or those since the last mismatch, and never
+        any from before the robot was last lifted (the belief was void).
+
+        After a turn round the belief rests on the direction test's window, readings that all fit the
+        loop driven the other way: they count too, once a reading after the turn fits (no mismatch
+        since). Until then, and after a mismatch, only the readings since the turn count."""
         state = self.state
-        count = self.detector.consistent if self.detector is not None else len(state.updates)
-        for since in (state.updates_at_lift, state.updates_at_turn):  # lifted, or turned round: the belief was void
-            if since is not None:
-                count = min(count, len(state.updates) - since)
+        n = len(state.updates)
+        count = self.detector.consistent if self.detector is not None else n
+        if state.updates_at_turn is not None:
+            fresh = n - state.updates_at_turn
+            count = fresh + state.turn_readings if count >= fresh >= 1 else min(count, fresh)
+        if state.updates_at_lift is not None:
+            count = min(count, n - state.updates_at_lift)
         return count
 
 

@@ -314,7 +314,7 @@ register(NodeType("DoubleCheck", DoubleCheckNode, lambda n, p, c: DoubleCheckNod
 register(NodeType("BayesUpdate", BayesUpdate, lambda n, p, c: BayesUpdate(n, p, spacing_model(p, c)), Localization,
                   "localization",
                   reads=("last_checked_colour", "search_moved", "searched", "updates_at_lift", "updates_at_turn",
-                         "deliveries", "targets", "reading_distance", "not_an_office", "doubt", "turn_round"),
+                         "turn_readings", "deliveries", "targets", "reading_distance", "not_an_office", "doubt", "turn_round"),
                   writes=("tracker", "filter", "search_moved", "searched", "updates", "pending", "tasks", "events", "odometer",
                           "reading_distance", "not_an_office", "doubt", "direction", "turn_round"),
                   summary="Bayes predict + update; queue a delivery if sure at a target"))
@@ -322,7 +322,8 @@ register(NodeType("WrongWayRound", WrongWayRound, lambda n, p, c: WrongWayRound(
                   condition=True, summary="the colours came in reverse order (localization.direction)"))
 register(NodeType("TurnRound", TurnRound, lambda n, p, c: TurnRound(n, p.angular_speed), Direction,
                   "localization.direction", reads=("turn_round", "updates"),
-                  writes=("turn_round", "filter", "updates_at_turn", "reading_distance", "doubt", "direction", "events"),
+                  writes=("turn_round", "filter", "updates_at_turn", "turn_readings", "reading_distance", "doubt",
+                          "direction", "events"),
                   summary="turn 180 degrees in place, then take the mirrored belief"))
 register(NodeType("FinishDelivery", FinishDelivery, lambda n, p, c: FinishDelivery(n), reads=("pending",),
                   writes=("pending", "deliveries", "tasks", "events"), summary="mark the pending delivery done"))

@@ -163,6 +163,7 @@ class TurnRequest:
     time: float
     belief: np.ndarray
     log_factor: float
+    readings: int = 0  # the readings the verdict (and ``belief``) rest on: the direction test's window
 
 
 @dataclass
@@ -203,6 +204,7 @@ class MissionState:
     direction: DirectionCheck | None = None  # localization.direction: which way round the readings say it drives
     turn_round: TurnRequest | None = None  # the readings came in reverse order: turn round (TurnRound)
     updates_at_turn: int | None = None  # len(updates) when it last turned round (None: never)
+    turn_readings: int = 0  # the readings the belief taken at that turn rests on (0: none, it timed out)
     # localization and delivery
     updates: list[PatchUpdate] = field(default_factory=list)
     pending: DeliveryRecord | None = None

@@ -8,9 +8,10 @@ hands the filter the belief the mirrored motion model holds: the office just rea
 the loop ahead in the map's order. The camera, ahead of the axle, swings back over the tape
 the robot came along, so line following picks it up again.
 
-Deliveries then wait for ``localization.min_updates`` readings taken after the turn (the belief
-came from readings driven the other way), and the distance driven since the last reading says
-nothing (the turn moved the camera back along the loop): the next reading uses colours alone.
+The belief rests on the direction test's window of readings. Deliveries count them towards
+``localization.min_updates`` once a reading taken after the turn fits that belief (a turn that
+timed out counts only readings after it). The distance driven since the last reading says nothing
+(the turn moved the camera back along the loop): the next reading uses colours alone.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ class TurnRound(MissionBehaviour):
         state.filter.belief = request.belief.copy()
         state.turn_round = self._serving = None
         state.updates_at_turn = len(state.updates)
+        state.turn_readings = 0 if timed_out else request.readings  # a turn cut short: the belief is less sure
         state.reading_distance = None  # the turn moved the camera back along the loop
         state.doubt = None
         if state.direction is not None:

@@ -16,6 +16,10 @@ Two sets of labs: the tuning labs (``--labs``, default 1-100) and the held-out l
 (``--held-out`` of them, seeds from HELD_OUT_FIRST), never looked at while tuning perception;
 they are reported apart. Results go to benchmarks/results/random_labs.json; the markdown table
 printed at the end is the one in README.md.
+
+``--facing against`` puts the robot down the wrong way round for the runs (``sim.start_facing``;
+the calibration lap still drives along the map, as a user's would): the direction test
+(``localization.direction``) must notice and turn round on labs it was never tuned on.
 """
 
 from __future__ import annotations
@@ -42,6 +46,8 @@ MISSION = "missions/lab_calibrated.yaml"
 HELD_OUT_FIRST = 900001
 #: Runs that do not finish end here (simulated seconds): the lab round takes about 75 s.
 MAX_TIME_S = 200.0
+#: Put down against the map, a run first drives most of a lap the wrong way (the direction test's window).
+AGAINST_MAX_TIME_S = 300.0
 #: The calibration lap's backend seed is the lab's plus this (the run's is the lab's).
 LAP_SEED_OFFSET = 5000
 
@@ -57,9 +63,10 @@ def labs_from(text: str) -> list[int]:
     return out
 
 
-def mission_text(lab: int, colours: str, calibration: Path | None) -> str:
+def mission_text(lab: int, colours: str, calibration: Path | None, facing: str = "along") -> str:
     data = yaml.safe_load((ROOT / MISSION).read_text())
     data["sim"]["randomize"] = {"seed": lab}
+    data["sim"]["start_facing"] = facing
     if colours == "calibrated":
         data["colours"] = {**data["colours"], "file": str(calibration)}
     else:  # the report's Table 1 thresholds and Table 4 model
@@ -74,14 +81,15 @@ def run_summary(result: Any) -> dict[str, Any]:
     s = result.summary()
     keep = ["outcome", "reason", "delivered", "false_deliveries", "missed_targets", "offices_to_localize",
             "readings", "true_offices", "sim_time_s", "wall_time_s"]
-    return {k: s.get(k) for k in keep}
+    turns = sum(kind == "turned_round" for _, kind, _ in result.state.events)  # localization.direction
+    return {**{k: s.get(k) for k in keep}, "turns_round": turns}
 
 
-def one_lab(job: int | tuple[int, bool]) -> dict[str, Any]:
+def one_lab(job: int | tuple[int, bool] | tuple[int, bool, str]) -> dict[str, Any]:
     """Calibration lap, calibrated run and (if asked) the report's method on a lab (an error is a failed lab)."""
-    lab, with_report = job if isinstance(job, tuple) else (job, True)
+    lab, with_report, facing = (*job, "along")[:3] if isinstance(job, tuple) else (job, True, "along")
     try:
-        return _one_lab(lab, with_report)
+        return _one_lab(lab, with_report, facing)
     except Exception as e:  # noqa: BLE001 - reported per lab, the other labs go on
         failed = {"outcome": "error", "reason": f"{type(e).__name__}: {e}", "delivered": [], "false_deliveries": [],
                   "missed_targets": [], "offices_to_localize": None}
@@ -89,7 +97,7 @@ def one_lab(job: int | tuple[int, bool]) -> dict[str, Any]:
                 **({"report": failed} if with_report else {})}
 
 
-def _one_lab(lab: int, with_report: bool = True) -> dict[str, Any]:
+def _one_lab(lab: int, with_report: bool = True, facing: str = "along") -> dict[str, Any]:
     from hal.sim.randomize import describe
     from missions.backends import open_backend
     from missions.commands import calibrate as cal
@@ -99,6 +107,7 @@ def _one_lab(lab: int, with_report: bool = True) -> dict[str, Any]:
     from missions.runner import run_mission
 
     started = time.monotonic()
+    max_time_s = AGAINST_MAX_TIME_S if facing == "against" else MAX_TIME_S
     out: dict[str, Any] = {"lab": lab}
     with tempfile.TemporaryDirectory(prefix=f"random_lab_{lab}_") as tmp:
         cal_file = Path(tmp) / "calibration.yaml"
@@ -115,14 +124,15 @@ def _one_lab(lab: int, with_report: bool = True) -> dict[str, Any]:
         except CalibrationError as e:
             out["lap"] = {"ok": False, "reason": str(e)}
         if out["lap"]["ok"]:
+            text = mission_text(lab, "calibrated", cal_file, facing)
             mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION)
             out["calibrated"] = run_summary(run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=lab),
-                                                        max_time_s=MAX_TIME_S))
+                                                        max_time_s=max_time_s))
     if with_report:
-        report = load_mission_text(mission_text(lab, "thresholds", None), f"random lab {lab} (report)",
+        report = load_mission_text(mission_text(lab, "thresholds", None, facing), f"random lab {lab} (report)",
                                    base_path=ROOT / MISSION)
         out["report"] = run_summary(run_mission(compile_mission(report), open_backend(report, name="sim", seed=lab),
-                                                max_time_s=MAX_TIME_S))
+                                                max_time_s=max_time_s))
     out["wall_s"] = round(time.monotonic() - started, 1)
     return out
 
@@ -181,7 +191,8 @@ def collect(args: Any, sets: dict[str, list[int]], done: dict[int, dict[str, Any
     results: dict[str, Any] = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": f"{platform.machine()} {platform.processor() or ''}, {multiprocessing.cpu_count()} cores".strip(),
-        "python": platform.python_version(), "mission": MISSION, "max_time_s": MAX_TIME_S,
+        "python": platform.python_version(), "mission": MISSION, "facing": args.facing,
+        "max_time_s": AGAINST_MAX_TIME_S if args.facing == "against" else MAX_TIME_S,
         "command": "python benchmarks/random_labs.py " + " ".join(sys.argv[1:]), "finished": finished, "sets": {},
     }
     for name, labs in sets.items():
@@ -203,6 +214,8 @@ def main() -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--report-every", type=int, default=1,
                    help="run the report's method on every N-th lab of each set only (it takes as long as the rest)")
+    p.add_argument("--facing", choices=["along", "against"], default="along",
+                   help="how the runs are put down on the loop (sim.start_facing; the calibration lap drives along)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "random_labs.json"))
     args = p.parse_args()
     first = args.held_out_first
@@ -213,7 +226,7 @@ def main() -> int:
     # held-out labs interleaved with the tuning ones, so a run cut short still reports on both
     every = [lab for pair in zip_longest(*sets.values()) for lab in pair if lab is not None]
     with_report = {lab for labs in sets.values() for k, lab in enumerate(labs) if k % max(1, args.report_every) == 0}
-    jobs = [(lab, lab in with_report) for lab in every]
+    jobs = [(lab, lab in with_report, args.facing) for lab in every]
     results: dict[str, Any] = {}
     with multiprocessing.get_context("spawn").Pool(max(1, args.workers)) as pool:
         for k, lab in enumerate(pool.imap_unordered(one_lab, jobs), 1):

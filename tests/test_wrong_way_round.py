@@ -83,12 +83,17 @@ def run(mission: object, max_time_s: float) -> tuple[dict, list]:
 
 def test_put_down_against_the_map_the_robot_turns_round_and_delivers_everything() -> None:
     s, events = run(against(), 300.0)
-    assert s["outcome"] == "completed" and s["delivered"] == [6, 8, 4] and not s["false_deliveries"], s["reason"]
+    assert s["outcome"] == "completed" and s["delivered"] == [4, 6, 8] and not s["false_deliveries"], s["reason"]
     assert s["true_offices"][0] == 11  # put down past office 11, facing it: the first office it met
     turns = [data for _, kind, data in events if kind == "turned_round"]
     asked = [data for _, kind, data in events if kind == "wrong_way_round"]
     assert len(turns) == len(asked) == 1 and asked[0]["office"] == asked[0]["true_office"]
     assert abs(turns[0]["turned_deg"] - 180.0) < 2.0 and s["last_command"] == [0.0, 0.0]
+    # the belief rests on the window's 10 readings: office 4, the second reading after the turn, is served
+    # then (fewer than min_updates 3 taken since), not a lap later (134 s when only those counted)
+    kinds = [kind for _, kind, _ in events]
+    after = kinds[kinds.index("turned_round"):]
+    assert after[:after.index("delivery_started")].count("bayes_update") == 2 and s["sim_time_s"] < 100.0
 
 
 def test_a_camera_dropout_mid_turn_pauses_the_half_turn_and_it_goes_on_from_there() -> None:
@@ -98,7 +103,7 @@ def test_a_camera_dropout_mid_turn_pauses_the_half_turn_and_it_goes_on_from_ther
     asked = [t for t, kind, _ in events if kind == "wrong_way_round"]
     turned = [t for t, kind, _ in events if kind == "turned_round"]
     assert len(asked) == len(turned) == len(guarded) == 1 and asked[0] < guarded[0] < turned[0]  # paused mid-turn
-    assert s["outcome"] == "completed" and s["delivered"] == [6, 8, 4], s["reason"]  # started again, it turned
+    assert s["outcome"] == "completed" and s["delivered"] == [4, 6, 8], s["reason"]  # started again, it turned
     assert not any(kind == "search_started" for _, kind, _ in events)  # past the tape and searched: failed
 
 
@@ -111,7 +116,7 @@ def test_a_search_at_a_place_met_again_after_turning_round_is_not_a_repeat() -> 
     turned = next(t for t, kind, _ in events if kind == "turned_round")
     after = [data for t, kind, data in events if kind == "search_started" and t > turned]
     assert after and all(data["repeat"] == 0 for data in after)
-    assert s["outcome"] == "completed" and s["delivered"] == [6, 8, 4], s["reason"]
+    assert s["outcome"] == "completed" and s["delivered"] == [4, 6, 8], s["reason"]
 
 
 def test_without_the_direction_test_it_circles_the_wrong_way_and_never_delivers() -> None:
