@@ -40,6 +40,7 @@ from behaviours.base import Condition, MissionBehaviour
 from behaviours.config import LineSearch
 from behaviours.motion import steer_onto, wrap_angle
 from behaviours.state import TapeArc
+from behaviours.turning import turn_rate
 from perception.config import Band, LineDetector
 from perception.line import LineObservation, detect_line
 
@@ -286,8 +287,7 @@ class SearchLine(MissionBehaviour):
             else:
                 error = wrap_angle(self._heading + goal - odo.theta)
                 if abs(error) > TOLERANCE_RAD:
-                    rate = min(self.cfg.angular_speed, max(0.1, 2.5 * abs(error)))
-                    self.hal.command(0.0, math.copysign(rate, error))
+                    self.hal.command(0.0, turn_rate(error, self.cfg.angular_speed))
                     return Status.RUNNING
             self._legs.pop(0)
             self._start_leg(odo.x, odo.y)

@@ -18,8 +18,8 @@ import math
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
-from behaviours.motion import wrap_angle
 from behaviours.state import FAILED, RETRIABLE, RUNNING, TaskRun
+from behaviours.turning import TurnedAngle, turn_rate
 
 Status = py_trees.common.Status
 
@@ -100,25 +100,22 @@ class TurnBy(MissionBehaviour):
         super().__init__(name)
         self.angle_rad = angle_rad
         self.rate = abs(rate)
-        self._turned = 0.0
-        self._last = 0.0
+        self._angle = TurnedAngle()
 
     def initialise(self) -> None:
         odo = self.hal.odometry()
         if odo is None:
             raise RuntimeError(f"{self.name}: the backend has no odometry")
-        self._turned, self._last = 0.0, odo.theta
+        self._angle.start(odo.theta)
 
     def update(self) -> Status:
         odo = self.hal.odometry()
         assert odo is not None
-        self._turned += wrap_angle(odo.theta - self._last)  # summed, so a turn past 180 degrees keeps count
-        self._last = odo.theta
-        error = self.angle_rad - self._turned
+        error = self.angle_rad - self._angle.add(odo.theta)
         if abs(error) <= self.tolerance:
             self.hal.stop()
             return Status.SUCCESS
-        self.hal.command(0.0, math.copysign(min(self.rate, max(0.1, 2.5 * abs(error))), error))
+        self.hal.command(0.0, turn_rate(error, self.rate))
         return Status.RUNNING
 
 

@@ -21,8 +21,8 @@ import math
 import py_trees
 
 from behaviours.base import Condition, MissionBehaviour
-from behaviours.motion import wrap_angle
 from behaviours.state import TurnRequest
+from behaviours.turning import TurnedAngle, turn_rate
 
 Status = py_trees.common.Status
 
@@ -43,8 +43,7 @@ class TurnRound(MissionBehaviour):
     def __init__(self, name: str, angular_speed: float) -> None:
         super().__init__(name)
         self.rate = abs(angular_speed)
-        self._turned = 0.0
-        self._last = 0.0
+        self._angle = TurnedAngle()
         self._start = 0.0
         self._serving: TurnRequest | None = None  # the request the angle so far was turned for
 
@@ -55,7 +54,7 @@ class TurnRound(MissionBehaviour):
         self._start = self.hal.now()
         if self.state.turn_round is None or self.state.turn_round is not self._serving:
             self._serving = self.state.turn_round
-            self._turned, self._last = 0.0, odo.theta
+            self._angle.start(odo.theta)
         # else: pre-empted mid-turn (the stale-camera guard) and back: the half turn goes on from where it
         # stopped, counting whatever the robot turned meanwhile; starting again would turn it past the tape
 
@@ -66,13 +65,12 @@ class TurnRound(MissionBehaviour):
             return Status.FAILURE
         odo = self.hal.odometry()
         assert odo is not None
-        self._turned += wrap_angle(odo.theta - self._last)  # summed: a half turn wraps the heading
-        self._last = odo.theta
-        error = math.pi - self._turned
+        turned = self._angle.add(odo.theta)
+        error = math.pi - turned
         timed_out = self.hal.now() - self._start > 3.0 * math.pi / self.rate + 2.0
         if abs(error) > self.tolerance and not timed_out:
-            self.hal.command(0.0, math.copysign(min(self.rate, max(0.1, 2.5 * abs(error))), error))
-            self.feedback_message = f"turning round: {math.degrees(self._turned):.0f} deg"
+            self.hal.command(0.0, turn_rate(error, self.rate))
+            self.feedback_message = f"turning round: {math.degrees(turned):.0f} deg"
             return Status.RUNNING
         self.hal.stop()
         state.filter.belief = request.belief.copy()
@@ -84,6 +82,6 @@ class TurnRound(MissionBehaviour):
         if state.direction is not None:
             state.direction.reset()
         estimate = state.filter.estimate()
-        state.event(self.hal.now(), "turned_round", turned_deg=round(math.degrees(self._turned), 2),
+        state.event(self.hal.now(), "turned_round", turned_deg=round(math.degrees(turned), 2),
                     office=estimate.office, probability=round(estimate.probability, 6), timed_out=timed_out)
         return Status.SUCCESS
