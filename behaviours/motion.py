@@ -95,10 +95,18 @@ class TapeTrail:
         if len(pts) < TRAIL_MIN_POINTS or float(np.linalg.norm(pts[0] - pts[-1])) < TRAIL_MIN_SPAN_M:
             return None
         half = len(pts) // 2
-        newer, older = pts[0] - pts[half], pts[half] - pts[-1]  # the tape bends (a curve): no straight to follow
+        newer, older = pts[0] - pts[half], pts[half] - pts[-1]
         bend = abs(wrap_angle(math.atan2(newer[1], newer[0]) - math.atan2(older[1], older[0])))
-        if bend > math.radians(TRAIL_MAX_BEND_DEG):
-            return None
+        if bend > math.radians(TRAIL_MAX_BEND_DEG):  # the tape bends (a curve) up to the patch: no straight
+            # to fit, but a curve meets the straight after it tangentially, so the tape's tangent at the newest
+            # sighting is its course under a patch just past a corner (the robot's own heading lags it there)
+            fit = _arc_fit(pts[::-1])
+            if fit is None:
+                return None
+            direction = fit[1]
+            if abs(wrap_angle(direction - heading)) > math.pi / 2:
+                direction = wrap_angle(direction + math.pi)
+            return float(pts[0][0]), float(pts[0][1]), direction
         centre = pts.mean(axis=0)
         _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
         d = vt[0]
@@ -127,21 +135,31 @@ class TapeTrail:
         if len(recent) < TRAIL_MIN_POINTS or length < CURVE_SKIP_M + 0.9 * CURVE_FIT_M:
             return None
         pts = np.array(recent[::-1])  # oldest first
-        chord = pts[-1] - pts[0]
-        span = float(np.linalg.norm(chord))
-        if span < 0.5 * CURVE_FIT_M:
+        if float(np.linalg.norm(pts[-1] - pts[0])) < 0.5 * CURVE_FIT_M:
             return None
-        along = chord / span
-        rel = pts - pts[0]
-        u = (rel @ along) / span
-        g = u * (1.0 - u)
-        left = rel[:, 1] * along[0] - rel[:, 0] * along[1]  # offset left of the chord
-        sag = float(left @ g) / max(float(g @ g), 1e-12)  # offset = sag u (1 - u), right of it on a left turn
-        curvature = max(-MAX_CURVATURE, min(MAX_CURVATURE, -2.0 * sag / span**2))
-        if abs(curvature) < MIN_CURVATURE:
+        fit = _arc_fit(pts)
+        if fit is None or abs(fit[0]) < MIN_CURVATURE:
             return None
-        direction = math.atan2(float(chord[1]), float(chord[0])) + curvature * span / 2.0  # the tangent at the end
+        curvature, direction = fit
         return TapeArc(float(pts[-1][0]), float(pts[-1][1]), direction, curvature)
+
+
+def _arc_fit(pts: np.ndarray) -> tuple[float, float] | None:
+    """(curvature 1/m, left positive, at most MAX_CURVATURE; the tangent's direction at the newest point) of
+    the least-squares circle through ``pts`` (oldest first), from their offsets from the chord: an arc's
+    offset at the share u of its chord L is L^2 u (1 - u) / (2 R), away from the turn. None without a chord."""
+    chord = pts[-1] - pts[0]
+    span = float(np.linalg.norm(chord))
+    if span <= 0.0:
+        return None
+    along = chord / span
+    rel = pts - pts[0]
+    u = (rel @ along) / span
+    g = u * (1.0 - u)
+    left = rel[:, 1] * along[0] - rel[:, 0] * along[1]  # offset left of the chord
+    sag = float(left @ g) / max(float(g @ g), 1e-12)  # offset = sag u (1 - u), right of it on a left turn
+    curvature = max(-MAX_CURVATURE, min(MAX_CURVATURE, -2.0 * sag / span**2))
+    return curvature, math.atan2(float(chord[1]), float(chord[0])) + curvature * span / 2.0  # the tangent at the end
 
 
 def steer_onto(arc: TapeArc, odo: Odometry) -> float:

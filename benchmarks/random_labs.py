@@ -20,6 +20,10 @@ printed at the end is the one in README.md.
 ``--facing against`` puts the robot down the wrong way round for the runs (``sim.start_facing``;
 the calibration lap still drives along the map, as a user's would): the direction test
 (``localization.direction``) must notice and turn round on labs it was never tuned on.
+
+``--drawings`` also draws the lab itself from the seed (:func:`drawing`): the loop's size and corner
+radius, how many offices and their colours, the targets and where the robot is put down. Every
+other figure keeps lab.yaml's 5 x 3 m loop, its 12 offices and its start.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from itertools import zip_longest
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,6 +55,15 @@ MAX_TIME_S = 200.0
 AGAINST_MAX_TIME_S = 300.0
 #: The calibration lap's backend seed is the lab's plus this (the run's is the lab's).
 LAP_SEED_OFFSET = 5000
+#: ``--drawings``: the random stream of a lab's drawing (hal/sim/randomize.py uses streams 0-3).
+DRAWING_STREAM = 7
+#: ``--drawings``: the loop's width and height (m), the least corner radius, how many offices, the least
+#: straight tape per office (m: a patch of at most 0.5 m and the floor between), the targets.
+LOOP_WIDTH_M, LOOP_HEIGHT_M, MIN_RADIUS_M = (3.5, 7.0), (2.0, 4.0), 0.3
+OFFICES, MIN_TAPE_PER_OFFICE_M, TARGETS = (8, 16), 0.8, 3
+COLOURS = ["blue", "green", "yellow", "orange"]
+#: ``--drawings``: a run ends after this many laps of its loop at this mean speed (m/s), or MAX_TIME_S.
+LAPS_ALLOWED, LAP_SPEED = 3.5, 0.2
 
 
 def labs_from(text: str) -> list[int]:
@@ -63,10 +77,41 @@ def labs_from(text: str) -> list[int]:
     return out
 
 
-def mission_text(lab: int, colours: str, calibration: Path | None, facing: str = "along") -> str:
+def drawing(lab: int) -> dict[str, Any]:
+    """A random lab's loop, map, targets and start, from the lab's seed.
+
+    Any 4-colour map of 8-16 offices with every colour on it, on a rounded rectangle of 3.5-7 x
+    2-4 m with corners of 0.3 m up to 1 m (never past 40% of the shorter side), leaving at least
+    0.8 m of straight tape per office; 3 targets and the start office uniformly.
+    """
+    rng = np.random.default_rng([lab, DRAWING_STREAM])
+    while True:
+        w, h = float(rng.uniform(*LOOP_WIDTH_M)), float(rng.uniform(*LOOP_HEIGHT_M))
+        r = float(rng.uniform(MIN_RADIUS_M, max(MIN_RADIUS_M, min(1.0, 0.4 * min(w, h)))))
+        straights = 2.0 * (w - 2.0 * r) + 2.0 * (h - 2.0 * r)
+        most = min(OFFICES[1], int(straights // MIN_TAPE_PER_OFFICE_M))
+        if most >= OFFICES[0]:
+            break
+    n = int(rng.integers(OFFICES[0], most + 1))
+    offices = [str(c) for c in rng.choice(COLOURS, n)]
+    while missing := [c for c in COLOURS if c not in offices]:  # the mission's colours: every one on the map
+        offices[int(rng.integers(n))] = missing[0]
+    targets = sorted(int(t) for t in rng.choice(n, TARGETS, replace=False))
+    loop_m = straights + 2.0 * np.pi * r
+    return {"width_m": round(w, 3), "height_m": round(h, 3), "corner_radius_m": round(r, 3), "offices": offices,
+            "targets": targets, "start_before": int(rng.integers(n)), "loop_m": round(float(loop_m), 3),
+            "max_time_s": max(MAX_TIME_S, round(LAPS_ALLOWED * float(loop_m) / LAP_SPEED))}
+
+
+def mission_text(lab: int, colours: str, calibration: Path | None, facing: str = "along",
+                 drawn: dict[str, Any] | None = None) -> str:
     data = yaml.safe_load((ROOT / MISSION).read_text())
     data["sim"]["randomize"] = {"seed": lab}
     data["sim"]["start_facing"] = facing
+    if drawn is not None:
+        data["sim"]["world"].update({k: drawn[k] for k in ("width_m", "height_m", "corner_radius_m")})
+        data["map"] = {**data["map"], "offices": drawn["offices"], "start_before": drawn["start_before"]}
+        data["targets"] = drawn["targets"]
     if colours == "calibrated":
         data["colours"] = {**data["colours"], "file": str(calibration)}
     else:  # the report's Table 1 thresholds and Table 4 model
@@ -85,11 +130,11 @@ def run_summary(result: Any) -> dict[str, Any]:
     return {**{k: s.get(k) for k in keep}, "turns_round": turns}
 
 
-def one_lab(job: int | tuple[int, bool] | tuple[int, bool, str]) -> dict[str, Any]:
+def one_lab(job: int | tuple[int, bool] | tuple[int, bool, str] | tuple[int, bool, str, bool]) -> dict[str, Any]:
     """Calibration lap, calibrated run and (if asked) the report's method on a lab (an error is a failed lab)."""
-    lab, with_report, facing = (*job, "along")[:3] if isinstance(job, tuple) else (job, True, "along")
+    lab, with_report, facing, drawings = (*job, "along", False)[:4] if isinstance(job, tuple) else (job, True, "along", False)
     try:
-        return _one_lab(lab, with_report, facing)
+        return _one_lab(lab, with_report, facing, drawings)
     except Exception as e:  # noqa: BLE001 - reported per lab, the other labs go on
         failed = {"outcome": "error", "reason": f"{type(e).__name__}: {e}", "delivered": [], "false_deliveries": [],
                   "missed_targets": [], "offices_to_localize": None}
@@ -97,7 +142,7 @@ def one_lab(job: int | tuple[int, bool] | tuple[int, bool, str]) -> dict[str, An
                 **({"report": failed} if with_report else {})}
 
 
-def _one_lab(lab: int, with_report: bool = True, facing: str = "along") -> dict[str, Any]:
+def _one_lab(lab: int, with_report: bool = True, facing: str = "along", drawings: bool = False) -> dict[str, Any]:
     from hal.sim.randomize import describe
     from missions.backends import open_backend
     from missions.commands import calibrate as cal
@@ -107,13 +152,16 @@ def _one_lab(lab: int, with_report: bool = True, facing: str = "along") -> dict[
     from missions.runner import run_mission
 
     started = time.monotonic()
+    drawn = drawing(lab) if drawings else None
     max_time_s = AGAINST_MAX_TIME_S if facing == "against" else MAX_TIME_S
+    if drawn is not None:
+        max_time_s = max(max_time_s, drawn["max_time_s"])
     out: dict[str, Any] = {"lab": lab}
     with tempfile.TemporaryDirectory(prefix=f"random_lab_{lab}_") as tmp:
         cal_file = Path(tmp) / "calibration.yaml"
-        text = mission_text(lab, "calibrated", cal_file)
+        text = mission_text(lab, "calibrated", cal_file, drawn=drawn)
         mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION, calibration_required=False)
-        out["drawn"] = describe(mission.spec.sim, mission.spec.robot.camera)
+        out["drawn"] = {**describe(mission.spec.sim, mission.spec.robot.camera), **({"drawing": drawn} if drawn else {})}
         try:
             frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=lab + LAP_SEED_OFFSET))
             result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": f"random lab {lab}",
@@ -124,12 +172,12 @@ def _one_lab(lab: int, with_report: bool = True, facing: str = "along") -> dict[
         except CalibrationError as e:
             out["lap"] = {"ok": False, "reason": str(e)}
         if out["lap"]["ok"]:
-            text = mission_text(lab, "calibrated", cal_file, facing)
+            text = mission_text(lab, "calibrated", cal_file, facing, drawn)
             mission = load_mission_text(text, f"random lab {lab}", base_path=ROOT / MISSION)
             out["calibrated"] = run_summary(run_mission(compile_mission(mission), open_backend(mission, name="sim", seed=lab),
                                                         max_time_s=max_time_s))
     if with_report:
-        report = load_mission_text(mission_text(lab, "thresholds", None, facing), f"random lab {lab} (report)",
+        report = load_mission_text(mission_text(lab, "thresholds", None, facing, drawn), f"random lab {lab} (report)",
                                    base_path=ROOT / MISSION)
         out["report"] = run_summary(run_mission(compile_mission(report), open_backend(report, name="sim", seed=lab),
                                                 max_time_s=max_time_s))
@@ -191,7 +239,7 @@ def collect(args: Any, sets: dict[str, list[int]], done: dict[int, dict[str, Any
     results: dict[str, Any] = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": f"{platform.machine()} {platform.processor() or ''}, {multiprocessing.cpu_count()} cores".strip(),
-        "python": platform.python_version(), "mission": MISSION, "facing": args.facing,
+        "python": platform.python_version(), "mission": MISSION, "facing": args.facing, "drawings": args.drawings,
         "max_time_s": AGAINST_MAX_TIME_S if args.facing == "against" else MAX_TIME_S,
         "command": "python benchmarks/random_labs.py " + " ".join(sys.argv[1:]), "finished": finished, "sets": {},
     }
@@ -216,6 +264,8 @@ def main() -> int:
                    help="run the report's method on every N-th lab of each set only (it takes as long as the rest)")
     p.add_argument("--facing", choices=["along", "against"], default="along",
                    help="how the runs are put down on the loop (sim.start_facing; the calibration lap drives along)")
+    p.add_argument("--drawings", action="store_true",
+                   help="draw each lab's loop, map, targets and start from its seed too (else lab.yaml's)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "random_labs.json"))
     args = p.parse_args()
     first = args.held_out_first
@@ -226,7 +276,7 @@ def main() -> int:
     # held-out labs interleaved with the tuning ones, so a run cut short still reports on both
     every = [lab for pair in zip_longest(*sets.values()) for lab in pair if lab is not None]
     with_report = {lab for labs in sets.values() for k, lab in enumerate(labs) if k % max(1, args.report_every) == 0}
-    jobs = [(lab, lab in with_report, args.facing) for lab in every]
+    jobs = [(lab, lab in with_report, args.facing, args.drawings) for lab in every]
     results: dict[str, Any] = {}
     with multiprocessing.get_context("spawn").Pool(max(1, args.workers)) as pool:
         for k, lab in enumerate(pool.imap_unordered(one_lab, jobs), 1):

@@ -331,11 +331,14 @@ def test_a_slip_on_a_patch_is_seen_by_the_gyro_and_the_crossing_stays_on_the_tap
     assert events(result, "search_done") == [] and result.sim_time_s < 55.0
 
 
-def test_with_the_heading_from_the_wheels_that_slip_ends_the_run_stopped() -> None:
-    """The control: ``robot.heading: wheels`` (as the dynamixel backend has it) cannot see the slip's turn."""
+def test_with_the_heading_from_the_wheels_that_slip_takes_the_crossing_off_the_tape() -> None:
+    """The control: ``robot.heading: wheels`` (as the dynamixel backend has it) cannot see the slip's turn, so
+    the crossing comes off the patch beside the tape and a line search has to find it (55.9 s). Until the
+    crossing followed the tangent of a bent trail (the slip bends the sightings before the patch), it held
+    the slipped heading and the search failed."""
     result, hal = run_lab(SLIP_ON_A_PATCH, {"robot": {"heading": "wheels"}}, seed=8)
     assert_safe(result, hal)
-    assert result.summary()["outcome"] == "failed" and "line lost and not found" in result.summary()["reason"]
+    assert events(result, "search_started") and result.sim_time_s > 52.0
 
 
 def test_a_gap_in_the_tape_is_crossed_by_searching_ahead() -> None:

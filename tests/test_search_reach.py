@@ -29,21 +29,25 @@ def test_a_slip_while_crossing_a_patch_is_recovered_by_the_far_sweep() -> None:
     assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
 
 
-def test_a_stain_on_a_curve_is_crossed_and_the_tape_found_beside_it() -> None:
+def test_a_stain_on_a_curve_is_crossed_along_the_tape_and_the_line_never_lost() -> None:
     """Stain soak seed 4: an orange stain on the tape 55% of the way from office 3 to office 4, where the
-    tape bends. The straight crossing ends 0.14 m beside the tape, out of reach of the sweep in place."""
+    tape bends. Holding the robot's heading, the straight crossing ended 0.14 m beside the tape, out of reach
+    of the sweep in place, and only the far edge's sweep found it; along the tangent of the tape seen up to
+    the stain (tests/test_crossing_after_corner.py) it stays on the tape (no stain soak seed of 1-60 now
+    loses the line on a crossing; 5 did)."""
     stain = {"after_office": 3, "at": 0.545, "colour": "orange"}
     result, hal = run_lab_with({"false_patches": [stain]}, targets=[4, 6, 8], seed=4)
     assert_recovered(result, hal)
-    assert events(result, "crossing_lost_line") and events(result, "search_done")[0][1]["found"] is True
+    assert not events(result, "crossing_lost_line") and not events(result, "search_started")
 
 
 def test_a_search_beyond_reach_fails_cleanly_and_says_it_drove_on() -> None:
-    """Wheel-slip soak seed 33: the slip (3.9 s from 3.3 s) yaws the robot on office 1's patch so far that
-    the crossing comes off it 0.23 m beside the tape, beyond both bands' reach. The mission fails, stopped,
-    and the reason says the drive on was tried too (it used to read as if it had not)."""
-    slip = {"at_s": 3.34, "duration_s": 3.936, "left": -0.069, "right": 0.317}
-    result, hal = run_lab_with({"wheel_slips": [slip]}, WHEELS, targets=[4, 6, 8], seed=33)
+    """Wheel-slip soak seed 19: the slip (1.3 s from 10.0 s, the right wheel 45% slower) yaws the robot on a
+    patch so far that the crossing comes off it beside the tape, beyond both bands' reach. The mission fails,
+    stopped, and the reason says the drive on was tried too (it used to read as if it had not). (Seed 33,
+    which this test used before, now recovers: the crossing follows the tangent of the bent trail.)"""
+    slip = {"at_s": 10.01, "duration_s": 1.299, "left": 0.071, "right": -0.453}
+    result, hal = run_lab_with({"wheel_slips": [slip]}, WHEELS, targets=[4, 6, 8], seed=19)
     assert_failed_cleanly(result, hal, "swept 90 deg each way and drove 0.5 m on")
     assert events(result, "search_started")[-1][1]["legs"][-1] == "ahead"
 

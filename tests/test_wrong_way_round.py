@@ -108,14 +108,16 @@ def test_a_camera_dropout_mid_turn_pauses_the_half_turn_and_it_goes_on_from_ther
 
 
 def test_a_search_at_a_place_met_again_after_turning_round_is_not_a_repeat() -> None:
-    # an orange stain after office 3: driving backwards, the crossing ends off the tape and a search finds it;
-    # turned round, the robot meets the stain again from the other side 20 s later, within the 0.5 m and
-    # 30 s a repeat is counted in: taken for a repeat, the search drove straight on past it and failed
-    stain = {"false_patches": [{"after_office": 3, "at": 0.545, "colour": "orange"}]}
-    s, events = run(against(faults=stain), 300.0)
+    # a 0.25 m gap in the tape after office 3: driving backwards the robot loses the line there (43 s), searches
+    # and drives on across it (52 s); turned round (65 s), it meets the gap again from the other side at 75 s,
+    # within the 0.5 m and 30 s a repeat is counted in: taken for a third try, the search only drove on, the
+    # wrong way for this side of the gap, and the mission failed at 75.6 s. (The stain soak's seed 4 showed it
+    # first; the crossing now stays on the tape past that stain, tests/test_search_reach.py.)
+    gap = {"line_gaps": [{"after_office": 3, "at": 0.545, "length_m": 0.25}]}
+    s, events = run(against(faults=gap), 300.0)
     turned = next(t for t, kind, _ in events if kind == "turned_round")
     after = [data for t, kind, data in events if kind == "search_started" and t > turned]
-    assert after and all(data["repeat"] == 0 for data in after)
+    assert after and after[0]["repeat"] == 0  # a new loss; a second search there is a repeat of that one
     assert s["outcome"] == "completed" and s["delivered"] == [4, 6, 8], s["reason"]
 
 
