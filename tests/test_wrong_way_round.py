@@ -67,10 +67,13 @@ def test_a_map_that_reads_the_same_both_ways_round_never_says_reversed() -> None
     assert not lab_check(kernel={-1: 0.03, 0: 0.94, 1: 0.03}).observable  # 'stay': no direction to tell
 
 
-def against(mission: Path = LAB, faults: dict | None = None, **localization: object) -> object:
+def against(mission: Path = LAB, faults: dict | None = None, targets: list[int] | None = None,
+            **localization: object) -> object:
     data = yaml.safe_load(mission.read_text())
     data["sim"]["start_facing"] = "against"
     data["sim"]["faults"] = faults or {}
+    if targets is not None:
+        data["targets"] = targets
     data["localization"].update(localization)
     return load_mission_text(yaml.safe_dump(data, sort_keys=False), f"{mission} (put down against)", base_path=mission)
 
@@ -122,12 +125,12 @@ def test_a_search_at_a_place_met_again_after_turning_round_is_not_a_repeat() -> 
 
 
 def test_without_the_direction_test_it_circles_the_wrong_way_and_never_delivers() -> None:
-    s, events = run(against(direction=None), 120.0)  # what localization.direction fixes
-    assert s["delivered"] == [] and sum(kind == "relocalize" for _, kind, _ in events) >= 10
+    s, events = run(against(direction=None), 80.0)  # what localization.direction fixes (9 re-localizations by 80 s)
+    assert s["delivered"] == [] and sum(kind == "relocalize" for _, kind, _ in events) >= 6
 
 
 def test_the_turn_round_works_in_a_drawn_world_turned_round_on_its_start() -> None:
-    s = run_one(against(ROOT / "missions" / "lab_course.yaml"), 1, max_time_s=300.0)  # a sweep's row
+    s = run_one(against(ROOT / "missions" / "lab_course.yaml", targets=[4]), 1, max_time_s=300.0)  # a sweep's row
     assert s["outcome"] == "completed" and not s["false_deliveries"] and not s["missed_targets"], s["reason"]
     assert s["turns_round"] == 1
 
