@@ -101,20 +101,12 @@ class TapeTrail:
             # to fit, but a curve meets the straight after it tangentially, so the tape's tangent at the newest
             # sighting is its course under a patch just past a corner (the robot's own heading lags it there)
             fit = _arc_fit(pts[::-1])
-            if fit is None:
-                return None
-            direction = fit[1]
-            if abs(wrap_angle(direction - heading)) > math.pi / 2:
-                direction = wrap_angle(direction + math.pi)
-            return float(pts[0][0]), float(pts[0][1]), direction
+            return None if fit is None else (float(pts[0][0]), float(pts[0][1]), _along(fit[1], heading))
         centre = pts.mean(axis=0)
         _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
         d = vt[0]
-        direction = math.atan2(float(d[1]), float(d[0]))
-        if abs(wrap_angle(direction - heading)) > math.pi / 2:
-            direction = wrap_angle(direction + math.pi)
         on_line = centre + float((pts[0] - centre) @ d) * d  # the newest sighting, on the fitted line
-        return float(on_line[0]), float(on_line[1]), direction
+        return float(on_line[0]), float(on_line[1]), _along(math.atan2(float(d[1]), float(d[0])), heading)
 
     def bend(self, now: float) -> TapeArc | None:
         """The arc the tape ran along over CURVE_FIT_M of the trail before its newest CURVE_SKIP_M, in the
@@ -134,23 +126,27 @@ class TapeTrail:
                 recent.append((x, y))
         if len(recent) < TRAIL_MIN_POINTS or length < CURVE_SKIP_M + 0.9 * CURVE_FIT_M:
             return None
-        pts = np.array(recent[::-1])  # oldest first
-        if float(np.linalg.norm(pts[-1] - pts[0])) < 0.5 * CURVE_FIT_M:
-            return None
-        fit = _arc_fit(pts)
+        fit = _arc_fit(np.array(recent[::-1]), min_span=0.5 * CURVE_FIT_M)  # oldest first
         if fit is None or abs(fit[0]) < MIN_CURVATURE:
             return None
         curvature, direction = fit
-        return TapeArc(float(pts[-1][0]), float(pts[-1][1]), direction, curvature)
+        x, y = recent[0]  # the newest of the points fitted
+        return TapeArc(float(x), float(y), direction, curvature)
 
 
-def _arc_fit(pts: np.ndarray) -> tuple[float, float] | None:
+def _along(direction: float, heading: float) -> float:
+    """``direction`` or its opposite, whichever is within 90 degrees of ``heading`` (a fitted line has two)."""
+    return wrap_angle(direction + math.pi) if abs(wrap_angle(direction - heading)) > math.pi / 2 else direction
+
+
+def _arc_fit(pts: np.ndarray, *, min_span: float = 0.0) -> tuple[float, float] | None:
     """(curvature 1/m, left positive, at most MAX_CURVATURE; the tangent's direction at the newest point) of
     the least-squares circle through ``pts`` (oldest first), from their offsets from the chord: an arc's
-    offset at the share u of its chord L is L^2 u (1 - u) / (2 R), away from the turn. None without a chord."""
+    offset at the share u of its chord L is L^2 u (1 - u) / (2 R), away from the turn. None when the chord is
+    shorter than ``min_span`` (m), or has no length."""
     chord = pts[-1] - pts[0]
     span = float(np.linalg.norm(chord))
-    if span <= 0.0:
+    if span <= 0.0 or span < min_span:
         return None
     along = chord / span
     rel = pts - pts[0]

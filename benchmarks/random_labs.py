@@ -130,9 +130,10 @@ def run_summary(result: Any) -> dict[str, Any]:
     return {**{k: s.get(k) for k in keep}, "turns_round": turns}
 
 
-def one_lab(job: int | tuple[int, bool] | tuple[int, bool, str] | tuple[int, bool, str, bool]) -> dict[str, Any]:
-    """Calibration lap, calibrated run and (if asked) the report's method on a lab (an error is a failed lab)."""
-    lab, with_report, facing, drawings = (*job, "along", False)[:4] if isinstance(job, tuple) else (job, True, "along", False)
+def one_lab(job: tuple[int, bool, str, bool]) -> dict[str, Any]:
+    """Calibration lap, calibrated run and (if asked) the report's method on a lab (an error is a failed lab).
+    ``job``: the lab, whether to run the report's method, how the runs face, and whether to draw the lab."""
+    lab, with_report, facing, drawings = job
     try:
         return _one_lab(lab, with_report, facing, drawings)
     except Exception as e:  # noqa: BLE001 - reported per lab, the other labs go on
