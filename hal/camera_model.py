@@ -115,9 +115,22 @@ class CameraModel:
         return np.stack([self.x_m + lam * rays[..., 0], lam * rays[..., 1]], axis=-1)
 
     def floor_point(self, u: float, v: float) -> tuple[float, float]:
-        """One pixel's floor point (ahead, left) in metres from the axle centre; NaN above the horizon."""
-        ahead, left = self.image_to_robot(np.array([u, v]))
-        return float(ahead), float(left)
+        """One pixel's floor point (ahead, left) in metres from the axle centre; NaN above the horizon.
+
+        :meth:`image_to_robot` for one pixel in Python floats (the line follower calls it every tick):
+        the same products summed in the same order, so the same bits, at a fifteenth of the cost.
+        """
+        x, y = (u - self.cx) / self.f, (v - self.cy) / self.f
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rotation_rows
+        down = x * r02 + y * r12 + r22
+        if not down < 0.0:
+            return math.nan, math.nan
+        lam = -self.z_m / down
+        return self.x_m + lam * (x * r00 + y * r10 + r20), lam * (x * r01 + y * r11 + r21)
+
+    @cached_property
+    def _rotation_rows(self) -> tuple[tuple[float, ...], ...]:
+        return tuple(tuple(float(c) for c in row) for row in self.rotation)
 
     def robot_to_image(self, points: np.ndarray) -> np.ndarray:
         """Robot-frame floor points (..., 2) -> pixels (..., 2); NaN behind the camera."""

@@ -125,6 +125,18 @@ def test_the_line_error_is_the_same_floor_offset_whatever_the_lens_and_tilt(hfov
         assert full_scale == 0.084
 
 
+@pytest.mark.parametrize("hfov, pitch, z", [(86.0, 90.0, 0.09), (62.2, 60.0, 0.09), (62.2, 25.0, 0.2), (100.0, 15.0, 0.15)])
+def test_one_pixels_floor_point_is_the_array_projections_bit_for_bit(hfov: float, pitch: float, z: float) -> None:
+    """floor_point (Python floats, every tick) and image_to_robot (arrays) give the same bits, NaN above the horizon."""
+    camera = CameraModel.from_device(CameraDevice(hfov_deg=hfov, mount={"pitch_deg": pitch, "z_m": z}))
+    uv = np.random.default_rng(3).uniform([-50.0, -50.0], [690.0, 530.0], (4000, 2))
+    arrays = camera.image_to_robot(uv)
+    points = np.array([camera.floor_point(float(u), float(v)) for u, v in uv])
+    assert np.array_equal(points, arrays, equal_nan=True)
+    if pitch < 40.0:
+        assert np.isnan(points).any() and not np.isnan(points).all()  # some pixels see the sky
+
+
 def test_the_old_pixel_gains_are_the_metre_gains_on_the_course_camera() -> None:
     """lab.yaml's 30.5 rad/s per metre is its old 0.008 rad/s per pixel: 1 px = z/f on the floor there."""
     f = focal_px(640, 86.0)

@@ -14,6 +14,7 @@ colour matrix) per frame; noise is two saturating uint8 adds from a pre-generate
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Iterator, Sequence
@@ -118,12 +119,25 @@ class Light:
         return 1.0 + self.flicker * seen * math.cos(2.0 * math.pi * FLICKER_HZ * t)
 
     def matrix(self, flicker: float = 1.0) -> np.ndarray:
-        """The 3x4 colour transform [M | offset] for ``cv2.transform`` on RGB pixels."""
+        """The 3x4 colour transform [M | offset] for ``cv2.transform`` on RGB pixels (read-only).
+
+        Made once per light and flicker factor: a steady light renders every frame with the same one.
+        """
+        return _light_matrix(self, flicker)
+
+    def _matrix(self, flicker: float) -> np.ndarray:
         diag = np.diag(np.asarray(self.multipliers) * flicker)
         s = self.saturation
         desaturate = s * np.eye(3) + (1.0 - s) * np.outer(np.ones(3), LUMA)
         offset = self.flare * flicker * np.asarray(self.cast)
-        return np.column_stack([desaturate @ diag, offset])
+        out = np.column_stack([desaturate @ diag, offset])
+        out.flags.writeable = False
+        return out
+
+
+@functools.lru_cache(maxsize=64)
+def _light_matrix(light: Light, flicker: float) -> np.ndarray:
+    return light._matrix(flicker)
 
 
 #: Typical rooms, relative to the light the sim palette describes (``neutral``). The casts
