@@ -50,9 +50,9 @@ def test_lab_mission_on_a_floor_image_world(seed: int) -> None:
     assert_delivered_exactly_the_targets(result, hal)
 
 
-@pytest.mark.parametrize("seed", [1, 2])
-def test_seed_mission_reproduces_the_report(seed: int) -> None:
-    result, hal = simulate("missions/seed.yaml", seed)
+def test_seed_mission_reproduces_the_report() -> None:
+    """One seed (each run is ~540 simulated seconds); the benchmark runs the report's method over 12 start offices."""
+    result, hal = simulate("missions/seed.yaml", 1)
     assert_delivered_exactly_the_targets(result, hal)
     # The report's models localize slowly even with good readings (its section 6.2).
     assert result.summary()["offices_to_localize"] >= 4

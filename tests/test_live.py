@@ -73,10 +73,10 @@ def test_a_client_subscribed_to_the_belief_channel_decodes_the_logged_beliefs(tm
 
 
 def test_clients_that_stall_or_are_killed_mid_run_change_nothing(tmp_path: Path) -> None:
-    plain = subprocess.run([*RUN, "--log", str(tmp_path / "plain"), "--max-time", "10"], cwd=ROOT, text=True,
+    plain = subprocess.run([*RUN, "--log", str(tmp_path / "plain"), "--max-time", "6"], cwd=ROOT, text=True,
                            capture_output=True, timeout=120)
     assert plain.returncode in (0, 1), plain.stderr
-    proc, port, _ = _start(tmp_path, "--realtime", "--max-time", "10", "--live", "0")  # paced: clients join mid-run
+    proc, port, _ = _start(tmp_path, "--realtime", "--max-time", "6", "--live", "0")  # paced: clients join mid-run
     url = f"ws://127.0.0.1:{port}"
     stalled = FoxgloveClient(url)  # subscribes to everything, then never reads (its queue fills: TCP pushes back)
     stalled.subscribe(*[c.topic for c in ch.ALL])

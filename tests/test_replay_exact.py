@@ -35,7 +35,7 @@ def small_world(text: str) -> str:
 
 CASES = {  # name: (mission text, seed, simulated seconds, replay sources)
     # office 6's double-check ends on the tick its delivery starts; frames too, since that is where it broke
-    "lab-seed5": (LAB, 5, 60, ("readings", "frames")),
+    "lab-seed5": (LAB, 5, 40, ("readings", "frames")),  # office 6 is delivered at 35.9 s: every frame up to it
     "eight-offices-seed4": (eight_offices(LAB), 4, 65, ("readings",)),  # the run completes (60.45 s at lab.yaml's pace)
     "eight-offices-small-world-seed3": (small_world(eight_offices(LAB)), 3, 90, ("readings",)),  # ends on the final patch
 }

@@ -3,6 +3,7 @@ broken ones the way the loader does, and describes every field."""
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,9 @@ def _leaves(node: Any, path: tuple = ()):
         yield path, node
 
 
+DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml where installed: the same document, faster
+
+
 def _loads(text: str) -> bool:
     try:
         load_mission_text(text, "mission.yaml", base_path=ROOT / "missions" / "lab.yaml")
@@ -118,12 +122,12 @@ def test_the_loader_and_the_schema_agree_on_every_value_of_the_wrong_type(valida
     for path, value in _leaves(lab):
         wrong = [1] if isinstance(value, bool) else [True, *([str(value)] if isinstance(value, (int, float)) else [])]
         for new in wrong:
-            data = yaml.safe_load(LAB)
+            data = copy.deepcopy(lab)  # the parsed file, without parsing it again (YAML in Python is the cost)
             node = data
             for key in path[:-1]:
                 node = node[key]
             node[path[-1]] = new
             by_schema = not list(validator.iter_errors(data))
-            if by_schema != _loads(yaml.safe_dump(data, sort_keys=False)):
+            if by_schema != _loads(yaml.dump(data, Dumper=DUMPER, sort_keys=False)):
                 disagree.append((".".join(map(str, path)), new, "schema accepts" if by_schema else "loader accepts"))
     assert disagree == []
