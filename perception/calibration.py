@@ -117,10 +117,12 @@ class Episode:
 
 
 class LapMismatch(ValueError):
-    """The patches seen on the lap do not match the map; ``problems`` says where."""
+    """The patches seen on the lap do not match the map; ``problems`` says where, ``patches`` which
+    patches of the lap (0 the first) do not fit their offices' colours, when it is that."""
 
-    def __init__(self, problems: list[str]) -> None:
+    def __init__(self, problems: list[str], patches: frozenset[int] = frozenset()) -> None:
         self.problems = problems
+        self.patches = patches
         super().__init__("; ".join(problems))
 
 
@@ -191,7 +193,7 @@ def _still_on_patch(far: np.ndarray, patchy: np.ndarray, run: list[int], nxt: in
 
 
 def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before: int, *,
-                   tape_ratio: np.ndarray | None = None) -> tuple[int, list[str]]:
+                   tape_ratio: np.ndarray | None = None, skipped: int = 0) -> tuple[int, list[str]]:
     """Give each episode its office and colour from the map; returns (first office, notes).
 
     By structure first: the patches of a lap come in map order, so each cyclic shift of the
@@ -212,12 +214,18 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
     much as they differ), when it is at most BETWEEN_SPREADS of the lap's spread
     (:func:`lap_spread`) nearer the other's: then the map's order says which colour it is.
 
+    The first ``skipped`` episodes are not judged: they take their offices from the map's order
+    (a lap's first patch read before the floor had settled, :func:`unsettled_first_patch`).
+
     Raises :class:`LapMismatch` naming the patches that do not fit: one that looks unlike the
     other patches given its colour; when only names could choose the shift, one whose hue is
     plainly another of the map's colours; or a tie the names cannot break and start_before
     does not settle.
     """
-    n, m = len(offices), len(episodes)
+    n = len(offices)
+    everyone, episodes = episodes, episodes[skipped:]
+    start_before = (start_before + skipped) % n  # the office of the first judged patch, if the lap began as planned
+    m = len(episodes)
     if m < n:
         raise LapMismatch([f"saw {m} patches on the lap but the map has {n} offices; expected at least one full lap "
                            "(is a patch too faint, or did the lap end early?)"])
@@ -236,6 +244,7 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
         tied = list(range(n))
     notes: list[str] = []
     problems: list[str] = []
+    misfit: set[int] = set()  # the patches the problems name
     by_name = False  # did names (or start_before), not structure, choose the shift?
     if len(tied) == 1:
         offset = tied[0]
@@ -253,30 +262,39 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
         elif start_before in still:
             offset = start_before
             if fewest == 0:
-                notes.append(_tie_text(still, offset, offices, m, episodes) + f"; took map.start_before ({start_before})")
+                notes.append(_tie_text(still, offset, offices, m, episodes, skipped)
+                             + f"; took map.start_before ({(start_before - skipped) % n})")
         elif fewest == 0:
-            raise LapMismatch([_tie_text(still, None, offices, m, episodes) + " and map.start_before "
-                               f"({start_before}) is not one of them; start the lap just before office "
-                               f"{start_before}, or make those patches' colours tell the offices apart"])
+            planned = (start_before - skipped) % n
+            raise LapMismatch([_tie_text(still, None, offices, m, episodes, skipped) + " and map.start_before "
+                               f"({planned}) is not one of them; start the lap just before office "
+                               f"{planned}, or make those patches' colours tell the offices apart"])
         else:
             offset = min(still, key=lambda o: (misfits[o], hue_costs[o]))
     labels = _labels(offices, offset, m)
     for j, ep in enumerate(episodes):
         ep.label, ep.office = labels[j], (offset + j) % n
+        number = j + 1 + skipped
         contradiction = _hue_contradiction(seen[j], labels[j], names)
         if contradiction is not None and by_name:
-            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) looks {contradiction}, but the map has {labels[j]} "
+            problems.append(f"patch {number} (at {ep.t0:.1f} s) looks {contradiction}, but the map has {labels[j]} "
                             f"at office {ep.office}")
+            misfit.add(number - 1)
             continue
         nearest = _misfit(colours, labels, j, names, spread)
         if nearest is not None:
-            problems.append(f"patch {j + 1} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the map "
-                            f"has {labels[j]} at office {ep.office}")
+            problems.append(f"patch {number} (at {ep.t0:.1f} s) reads like the patches taken for {nearest}, but the "
+                            f"map has {labels[j]} at office {ep.office}")
+            misfit.add(number - 1)
             continue
         looks = _hue_mismatch(seen[j], labels[j])
         if looks is not None:
-            notes.append(f"patch {j + 1} looks {looks}, but the map has {labels[j]} at office {ep.office}; "
+            notes.append(f"patch {number} looks {looks}, but the map has {labels[j]} at office {ep.office}; "
                          "accepted: the lap's structure fits the map")
+    for j, ep in enumerate(everyone[:skipped]):  # their offices by the map's order, before the judged ones
+        ep.office = (offset - skipped + j) % n
+        ep.label = offices[ep.office]
+    offset, start_before = (offset - skipped) % n, (start_before - skipped) % n
     for a in names if not problems else []:  # only when the patches fit: else it is their mismatch
         for b in names:
             if a < b:
@@ -285,7 +303,7 @@ def label_episodes(episodes: list[Episode], offices: Sequence[str], start_before
                     problems.append(f"{a} and {b} look the same to the camera (normalised colours "
                                     f"{_fmt(ca)} and {_fmt(cb)}); they cannot be told apart")
     if problems:
-        raise LapMismatch(problems)
+        raise LapMismatch(problems, frozenset(misfit))
     if offset != start_before:
         notes.insert(0, f"the lap's first patch matched office {offset}, not map.start_before ({start_before})")
     return offset, notes
@@ -412,16 +430,17 @@ def _hue_contradiction(y: np.ndarray, name: str, names: Sequence[str]) -> str | 
 
 
 def _tie_text(tied: Sequence[int], chosen: int | None, offices: Sequence[str], m: int,
-              episodes: Sequence[Episode]) -> str:
-    """'the lap fits the map equally starting at office 0 or 2: ...' naming the telling patches."""
-    starts = " or ".join(str(o) for o in tied)
+              episodes: Sequence[Episode], skipped: int = 0) -> str:
+    """'the lap fits the map equally starting at office 0 or 2: ...' naming the telling patches (``episodes``
+    the judged ones, after the lap's first ``skipped``)."""
+    starts = " or ".join(str((o - skipped) % len(offices)) for o in tied)
     ref = chosen if chosen is not None else tied[0]
     others = [o for o in tied if o != ref]
     telling = []
     for j in range(m):
         options = [_labels(offices, o, m)[j] for o in [ref, *others]]
         if len(set(options)) > 1:
-            telling.append(f"patch {j + 1} (at {episodes[j].t0:.1f} s) would be {' or '.join(options)}")
+            telling.append(f"patch {j + 1 + skipped} (at {episodes[j].t0:.1f} s) would be {' or '.join(options)}")
     return (f"the lap fits the map equally well starting at office {starts} (the patches group the same way and "
             f"their hues do not tell which); the patches that would tell them apart: {', '.join(telling)}")
 
@@ -505,6 +524,24 @@ def flicker_per_frame(frames: Sequence[LapFrame], y: np.ndarray) -> list[tuple[f
     return out
 
 
+#: The lap follows the floor with a moving average (0.05 a frame): after fewer clean floor frames
+#: than this its first frame still weighs more than a fifth (0.95 ** 30), and under flicker that
+#: frame can be 10% off. A patch met that soon after the start reads against that floor.
+SETTLED_FLOOR_FRAMES = 30
+
+
+def _floor_frames_before(frames: Sequence[LapFrame], episode: Episode) -> int:
+    return sum(f.clean for f in frames[:episode.start])
+
+
+def unsettled_first_patch(frames: Sequence[LapFrame], episodes: Sequence[Episode], n_offices: int) -> bool:
+    """Was the lap's first patch met before the floor followed had settled, with the lap coming round to
+    it again? If that patch alone does not fit the map, the last patch, read against a settled floor,
+    stands for its office (drawings 70 and 72, held-out 910024: a pale orange met a second after the start
+    read as yellow). Only then: left out of a lap that fits, it would narrow the lap's spread (drawing 66)."""
+    return len(episodes) > n_offices and _floor_frames_before(frames, episodes[0]) < SETTLED_FLOOR_FRAMES
+
+
 def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_before: int = 0, *,
                   readings: int = 3, enter_frames: int = 2) -> Calibration:
     """The whole fit. ``readings`` and ``enter_frames`` are the mission's double-check and
@@ -514,12 +551,22 @@ def calibrate_lap(frames: Sequence[LapFrame], offices: Sequence[str], start_befo
     floor = np.median([f.floor for f in frames], axis=0)
     line = np.median([f.line for f in frames], axis=0)
     tape_ratio = line / np.maximum(floor - line, MIN_SPAN)
-    first, notes = label_episodes(episodes, offices, start_before, tape_ratio=tape_ratio)
+    skipped = 0
+    try:
+        first, notes = label_episodes(episodes, offices, start_before, tape_ratio=tape_ratio)
+    except LapMismatch as refused:
+        if refused.patches != {0} or not unsettled_first_patch(frames, episodes, len(offices)):
+            raise
+        skipped = 1  # the one patch read against an unsettled floor is the one that does not fit: leave it out
+        first, notes = label_episodes(episodes, offices, start_before, tape_ratio=tape_ratio, skipped=skipped)
+        notes.append(f"patch 1 (at {episodes[0].t0:.1f} s), met {_floor_frames_before(frames, episodes[0])} floor "
+                     f"frames after the start, before the floor followed had settled, did not fit ({refused}): "
+                     "the lap's last patch, the same office, was matched and modelled instead")
     for ep in episodes:
         truths = [frames[i].true_office for i in ep.interior if frames[i].true_office is not None]
         ep.true_office = Counter(truths).most_common(1)[0][0] if truths else None
     names = list(dict.fromkeys(offices))
-    classes = fit_classes(episodes, y, names)
+    classes = fit_classes(episodes[skipped:], y, names)
     provisional = ColourModel(classes, floor, line, SPREAD, math.inf, MARGIN, 1.0, BRIGHTNESS)
     decider = ColourDecider(provisional)
     meters = flicker_per_frame(frames, y)

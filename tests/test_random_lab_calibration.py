@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import perception.calibration as calibration_module
 from perception.calibration import (
     Episode,
     LapFrame,
@@ -87,3 +88,43 @@ def test_the_whole_recorded_lap_of_lab_72_calibrates_with_the_maps_labels() -> N
     assert calibration.first_office == 0 and calibration.accuracy["labels_match_truth"] == "13/13"
     assert calibration.accuracy["per_colour"]["yellow"]["patches"] == 3
     assert calibration.accuracy["double_checks_right"] >= 0.97
+
+
+def drawn_lap(name: str) -> tuple[list[LapFrame], list[str], int]:
+    """A recorded lap of a drawn world (benchmarks/random_labs.py --drawings), frame by frame, with its map."""
+    d = np.load(FIXTURES / name)
+
+    def opt(v: int) -> bool | None:
+        return None if v < 0 else bool(v)
+
+    frames = [LapFrame(float(t), rgb, floor, line, None if office < 0 else int(office), opt(int(patch)),
+                       opt(int(clean)), bool(covered))
+              for t, rgb, floor, line, office, patch, clean, covered in
+              zip(d["t"], d["rgb"], d["floor"], d["line"], d["true_office"], d["patch"], d["clean"], d["covered"])]
+    return frames, [str(c) for c in d["offices"]], int(d["start_before"])
+
+
+def test_a_first_patch_met_before_the_floor_settled_is_matched_on_the_laps_last_patch(monkeypatch) -> None:
+    """Drawing 72 starts 0.3 m before a pale orange, met 14 floor frames in: read against a floor still
+    leaning on the lap's first frame, it was taken for yellow and the lap refused. The lap comes round to
+    that office again; when that first patch alone does not fit, the last patch now stands for it."""
+    frames, offices, start = drawn_lap("drawing_72_lap.npz")
+    calibration = calibrate_lap(frames, offices, start, readings=3, enter_frames=2)
+    assert calibration.first_office == start
+    assert calibration.accuracy["labels_match_truth"] == f"{len(offices) + 1}/{len(offices) + 1}"
+    assert [e.office for e in calibration.episodes] == [(start + j) % len(offices) for j in range(len(offices) + 1)]
+    assert any("patch 1 (at 1.0 s), met 14 floor frames after the start" in n for n in calibration.notes)
+    monkeypatch.setattr(calibration_module, "SETTLED_FLOOR_FRAMES", 0)  # the first crossing judged as it was read
+    with pytest.raises(LapMismatch, match=r"patch 1 \(at 1\.0 s\) reads like the patches taken for yellow"):
+        calibrate_lap(frames, offices, start, readings=3, enter_frames=2)
+
+
+@pytest.mark.parametrize("lab, patch, like", [("72", 3, 6), ("4", 7, 6)])
+def test_with_the_first_patch_skipped_the_others_are_still_judged_and_named_by_their_place(lab, patch, like) -> None:
+    episodes, tape_ratio = recorded(lab)
+    first, _ = label_episodes(episodes, LAB_MAP, 0, tape_ratio=tape_ratio, skipped=1)
+    assert first == 0 and [e.office for e in episodes] == [e.true_office for e in episodes]
+    episodes, tape_ratio = recorded(lab, {patch: like})
+    with pytest.raises(LapMismatch) as info:
+        label_episodes(episodes, LAB_MAP, 0, tape_ratio=tape_ratio, skipped=1)
+    assert any(f"patch {patch + 1} " in p and f"office {patch}" in p for p in info.value.problems), info.value.problems
