@@ -16,6 +16,7 @@ from perception.colour import NOTHING, read_colour
 from perception.config import ColourReading, LineDetector
 from perception.line import LineObservation, detect_line
 from perception.normalise import Background
+from perception import patches
 from perception.patches import PatchDetector
 
 #: What the patch tracker is told on a patch-like frame (the colour is not known yet).
@@ -29,7 +30,7 @@ class LapReader:
         self.line_cfg = line_cfg
         self.colour_cfg = colour_cfg
         self.background = Background(np.full(3, np.nan), np.full(3, np.nan), rate)
-        self.patches = PatchDetector(self.background, colour_cfg.band)
+        self.patches = PatchDetector(self.background, colour_cfg.band, hold_frames=patches.HOLD_FRAMES)
         self.frames: list[LapFrame] = []
         self.line: LineObservation | None = None
 

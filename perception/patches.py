@@ -57,6 +57,13 @@ SHARE_RATE = 0.05
 #: tape in view departs a little from the floor followed before the patch (drift, texture, vignetting
 #: off the tape's line) and hides no tape, but departs far less than the patch did (0.2 after 1.5).
 END_SHARE = 0.25
+#: On the calibration lap, this many frames in a row below BAND_SHARE with the tape still hidden in the band
+#: are held on the patch: a pale patch under mains flicker departs less than DEPART every other frame (its
+#: blue 10 RGB units from the floor, flicker 10%), and one such frame ended the patch, which the whole view on
+#: it could then not enter again (held-out drawing 910060 and random lab 900509: the lap lost the line). Not
+#: in runs: there the calibrated classifier reads the pale colour itself, and holding moved random lab
+#: 900533's office 4 a lap later.
+HOLD_FRAMES = 1
 LEVEL_FRAMES = 4
 #: Grey weights (Rec. 601).
 LUMA = np.array([0.299, 0.587, 0.114])
@@ -198,11 +205,13 @@ def view_strips(image: np.ndarray, floor: np.ndarray, tape: np.ndarray, shares: 
 class PatchDetector:
     """The per-frame patch decision over the floor and tape a :class:`~perception.normalise.Background` follows."""
 
-    def __init__(self, background: object, band: Band) -> None:
+    def __init__(self, background: object, band: Band, *, hold_frames: int = 0) -> None:
         self.background = background  # anything with .floor and .line (raw RGB, NaN until read)
         self.band = band
+        self.hold_frames = hold_frames  # the calibration lap's HOLD_FRAMES; a run's classifier knows its pale colours
         self.shares: np.ndarray | None = None  # (S, 3): each strip's floor / the band's floor
         self.active = False  # a patch was entered and the band is still on it
+        self._held = 0  # frames in a row below the band share but held on the patch
         self.level: float | None = None  # on a patch: the band's departure on it (floor-tape contrast units)
         self._levels: list[float] = []  # the band's departure on the first frames all on the patch
         self.last: PatchReading | None = None
@@ -241,17 +250,21 @@ class PatchDetector:
             like = like & (view.departure >= END_SHARE * self.level)  # far less than the patch: off it
         share = int(np.count_nonzero(like & band)) / in_band  # like[band].mean(), the same float
         step = bool((view.departure >= DEPART).all() and view.tape.all())
+        held = False
         if share < BAND_SHARE:
-            self.active = False
+            # below the share with the tape still hidden in the band: not yet the patch's end (HOLD_FRAMES)
+            held = self.active and self._held < self.hold_frames and not bool(view.tape[band].any())
+            self.active = held
         elif not self.active and not like.all():
             self.active = True  # entered: part of the view is still not patch (a light step changes it all)
+        self._held = self._held + 1 if held else 0
         if not self.active:
             self._levels.clear()
         elif plain.all() and len(self._levels) < LEVEL_FRAMES:  # the whole view on the patch
             self._levels.append(float(np.median(view.departure[band])))
         self.level = min(self._levels) if len(self._levels) == LEVEL_FRAMES else None
         around = like[around_band]
-        self.last = PatchReading(self.active, share, bool(like.any()), step, view,
+        self.last = PatchReading(self.active, share, bool(like.any()) or held, step, view,
                                  covered=self.active and bool(around.all()))
         return self.last
 
