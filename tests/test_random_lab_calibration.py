@@ -42,6 +42,18 @@ def recorded(lab: str, replace: dict[int, int] | None = None) -> tuple[list[Epis
     return episodes, np.array(LAPS[lab]["tape_ratio"])
 
 
+def lap_frames(d: np.lib.npyio.NpzFile) -> list[LapFrame]:
+    """A recorded lap's frames (tests/fixtures/*_lap.npz: -1 for an unknown office or verdict)."""
+
+    def opt(v: int) -> bool | None:
+        return None if v < 0 else bool(v)
+
+    return [LapFrame(float(t), rgb.astype(np.float64), floor.astype(np.float64), line.astype(np.float64),
+                     None if office < 0 else int(office), opt(int(patch)), opt(int(clean)), bool(covered))
+            for t, rgb, floor, line, office, patch, clean, covered in
+            zip(d["t"], d["rgb"], d["floor"], d["line"], d["true_office"], d["patch"], d["clean"], d["covered"])]
+
+
 @pytest.mark.parametrize("lab", sorted(LAPS, key=int))
 def test_a_lap_whose_structure_fits_the_map_is_labelled_by_it_though_one_patch_reads_between_two_colours(lab) -> None:
     episodes, tape_ratio = recorded(lab)
@@ -75,15 +87,7 @@ def test_the_recorded_lap_against_a_map_with_an_office_changed_is_refused(lab) -
 
 def test_the_whole_recorded_lap_of_lab_72_calibrates_with_the_maps_labels() -> None:
     """Lab 72's lap, frame by frame (was: patch 4 reads like orange, but the map has yellow at office 3)."""
-    d = np.load(FIXTURES / "random_lab_72_lap.npz")
-
-    def opt(v: int) -> bool | None:
-        return None if v < 0 else bool(v)
-
-    frames = [LapFrame(float(t), rgb.astype(np.float64), floor.astype(np.float64), line.astype(np.float64),
-                       None if office < 0 else int(office), opt(int(patch)), opt(int(clean)), bool(covered))
-              for t, rgb, floor, line, office, patch, clean, covered in
-              zip(d["t"], d["rgb"], d["floor"], d["line"], d["true_office"], d["patch"], d["clean"], d["covered"])]
+    frames = lap_frames(np.load(FIXTURES / "random_lab_72_lap.npz"))
     calibration = calibrate_lap(frames, LAB_MAP, 0, readings=3, enter_frames=2)
     assert calibration.first_office == 0 and calibration.accuracy["labels_match_truth"] == "13/13"
     assert calibration.accuracy["per_colour"]["yellow"]["patches"] == 3
@@ -93,15 +97,7 @@ def test_the_whole_recorded_lap_of_lab_72_calibrates_with_the_maps_labels() -> N
 def drawn_lap(name: str) -> tuple[list[LapFrame], list[str], int]:
     """A recorded lap of a drawn world (benchmarks/random_labs.py --drawings), frame by frame, with its map."""
     d = np.load(FIXTURES / name)
-
-    def opt(v: int) -> bool | None:
-        return None if v < 0 else bool(v)
-
-    frames = [LapFrame(float(t), rgb, floor, line, None if office < 0 else int(office), opt(int(patch)),
-                       opt(int(clean)), bool(covered))
-              for t, rgb, floor, line, office, patch, clean, covered in
-              zip(d["t"], d["rgb"], d["floor"], d["line"], d["true_office"], d["patch"], d["clean"], d["covered"])]
-    return frames, [str(c) for c in d["offices"]], int(d["start_before"])
+    return lap_frames(d), [str(c) for c in d["offices"]], int(d["start_before"])
 
 
 def test_a_first_patch_met_before_the_floor_settled_is_matched_on_the_laps_last_patch(monkeypatch) -> None:

@@ -236,6 +236,19 @@ def test_a_flicker_dropout_inside_a_pale_patch_does_not_split_it_for_the_fit() -
     assert len(find_episodes(y, times, detected)) == 2
 
 
+def random_lab_lap(lab: int):
+    """Random lab ``lab``'s calibration lap as benchmarks/random_labs.py drives it: (mission, frames, lap)."""
+    from missions.backends import open_backend
+    from missions.commands import calibrate as cal
+
+    data = yaml.safe_load(MISSION.read_text())
+    data["sim"]["randomize"] = {"seed": lab}
+    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), f"random lab {lab}", base_path=MISSION,
+                                calibration_required=False)
+    frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=lab + 5000))
+    return mission, frames, lap
+
+
 @pytest.mark.parametrize("hold", [0, 1], ids=["without-the-hold", "held"])
 def test_random_lab_69s_lap_counts_its_flickering_blue_once_and_calibrates(tmp_path: Path, monkeypatch, hold) -> None:
     """The whole lap of random lab 69: its tracker split office 4's patch (flicker), so it met its 13th
@@ -244,16 +257,11 @@ def test_random_lab_69s_lap_counts_its_flickering_blue_once_and_calibrates(tmp_p
     the spacing from each of the fit's patches (the first tracker episode in it). Since the detector holds
     a pale patch through a flicker frame (perception/patches.py HOLD_FRAMES) the tracker no longer splits
     it; without the hold, the lap's own count still carries it."""
-    from missions.backends import open_backend
     from missions.commands import calibrate as cal
     from perception import patches
 
     monkeypatch.setattr(patches, "HOLD_FRAMES", hold)
-    data = yaml.safe_load(MISSION.read_text())
-    data["sim"]["randomize"] = {"seed": 69}
-    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), "random lab 69", base_path=MISSION,
-                                calibration_required=False)
-    frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=69 + 5000))
+    mission, frames, lap = random_lab_lap(69)
     split = [d["episode"] for _, kind, d in lap.state.events if kind == "patch_detected"]
     assert len(split) > 13 if hold == 0 else len(split) == 13  # the tracker's episodes: office 4 more than once, or once
     result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": "random lab 69", "seed": 5069, "lighting": "random"},
@@ -268,14 +276,9 @@ def test_random_lab_900509s_calibration_lap_crosses_its_pale_blue_under_flicker(
     detector's departure fell below DEPART every other frame, one such frame ended the patch, and with the
     whole view on it the patch could not be entered again: the tape stayed hidden, the lap lost the line for
     4 s and failed. Held through one frame (HOLD_FRAMES), the lap crosses it and matches the map."""
-    from missions.backends import open_backend
     from missions.commands import calibrate as cal
 
-    data = yaml.safe_load(MISSION.read_text())
-    data["sim"]["randomize"] = {"seed": 900509}
-    mission = load_mission_text(yaml.safe_dump(data, sort_keys=False), "random lab 900509", base_path=MISSION,
-                                calibration_required=False)
-    frames, lap = cal.drive_lap(mission, open_backend(mission, name="sim", seed=900509 + 5000))
+    mission, frames, lap = random_lab_lap(900509)
     assert not any(kind == "line_lost" for _, kind, _ in lap.state.events)
     result = cal.save(mission, cal.fit(mission, frames), {"kind": "sim", "mission": "random lab 900509", "seed": 905509,
                                                           "lighting": "random"}, tmp_path / "c.yaml", lap=lap)
