@@ -49,9 +49,11 @@ def _rows(updates):
 def test_replay_with_the_logged_mission_reproduces_the_run_from_readings_and_frames(case: str, tmp_path: Path) -> None:
     text, seed, seconds, sources = CASES[case]
     mission = tmp_path / f"{case}.yaml"
-    # every frame, lossless and full size, where the frames are replayed: they see what the run saw.
-    # (A frame replay decodes and re-perceives every PNG, ~40 s a case: one case covers that source.)
-    frames = "{frames_hz: 30, frame_width: 640, frame_format: png}" if "frames" in sources else "{frames_hz: 0}"
+    # every frame, lossless and full size, where the frames are replayed: they see what the run saw. At the
+    # tick rate, as the schema and replay's advice say: the 30 fps frames reach the 20 Hz ticks 1/30 and 2/30 s
+    # apart, and the log once kept only those 1/20 s apart, half of them, too few to replay from.
+    # (A frame replay decodes and re-perceives every PNG, ~25 s a case: one case covers that source.)
+    frames = "{frames_hz: 20, frame_width: 640, frame_format: png}" if "frames" in sources else "{frames_hz: 0}"
     mission.write_text(text + f"\nlog: {frames}\n")
     log = tmp_path / "run.mcap"
     code = run_mission_main([str(mission), "--sim", "--seed", str(seed), "--max-time", str(seconds),
@@ -62,6 +64,8 @@ def test_replay_with_the_logged_mission_reproduces_the_run_from_readings_and_fra
     for source in sources:
         result = replay_run(log, source=source)
         assert result.source == source
+        if source == "frames":
+            assert result.frame_coverage == 1.0  # every frame perception used is in the log
         assert len(result.logged) == summary["offices_visited"] >= 4
         assert _rows(result.replayed) == _rows(result.logged), source
         assert [u.office for u in result.replayed if u.delivers] == summary["delivered"]

@@ -114,6 +114,9 @@ class RunLog:
         self._events_seen = 0
         self._updates_seen = 0
         self._last_frame_t = -math.inf
+        # At the tick rate or faster every frame perception used is logged: the camera's frames reach the
+        # ticks unevenly (30 fps read at 20 Hz: 1/30 s and 2/30 s apart), so a 1/frames_hz spacing kept half.
+        self._every_frame = self.spec.frames_hz >= mission.spec.runner.tick_hz
         self._last_flush = time.monotonic()
         self._closed = False
         self.messages = 0
@@ -188,7 +191,7 @@ class RunLog:
             self.live.frame(state.frame.image, self._start_ns + max(0, int(round(stamp * 1e9))), stamp, state.frame.seq)
         if self.spec.frames_hz > 0 and state.new_frame and state.frame is not None:
             stamp = state.frame.stamp - self._t0
-            if stamp - self._last_frame_t >= 1.0 / self.spec.frames_hz - 1e-6:
+            if self._every_frame or stamp - self._last_frame_t >= 1.0 / self.spec.frames_hz - 1e-6:
                 self._log_frame(state, stamp)
         if time.monotonic() - self._last_flush >= self.spec.flush_s:
             self.flush()
