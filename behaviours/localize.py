@@ -137,12 +137,13 @@ class BayesUpdate(MissionBehaviour):
                     probability=estimate.probability, true_office=true_office, **moved,
                     **({"not_an_office": round(step.not_an_office, 6)} if doubtful else {}))  # type: ignore[union-attr]
         self.feedback_message = f"office {estimate.office} p={estimate.probability:.2f}"
-        wrong_way = self._wrong_way(colour, now)
+        wrong_way, forward = self._wrong_way(colour, now, step)
         deliverable = (
             not doubtful  # maybe a stain: the next reading decides
             and not wrong_way  # driving the loop the other way round: turn round first
             and state.task_here(estimate.office) is not None
-            and estimate.probability > self.cfg.deliver_confidence  # the report's `self.conf > 0.5`
+            # the report's `self.conf > 0.5`; sure of the office *and* of driving the map's way round
+            and estimate.probability * forward > self.cfg.deliver_confidence
             and self._agreeing_readings() >= self.cfg.min_updates
         )
         if deliverable:
@@ -154,22 +155,28 @@ class BayesUpdate(MissionBehaviour):
                         confidence=estimate.probability, true_office=true_office, task=task, task_kind=kind)
         return Status.SUCCESS
 
-    def _wrong_way(self, colour: str, now: float) -> bool:
+    def _wrong_way(self, colour: str, now: float, step: DistanceStep | None) -> tuple[bool, float]:
         """Feed the direction test (localization.direction); ask for a turn round when the readings come in
-        reverse order."""
+        reverse order. Also how sure the test is that the robot drives the map's way round (1 without it).
+
+        Put down facing the other way, the robot reads the colours in reverse, and the filter, which
+        assumes the map's way, can still grow sure of a wrong office (a reading taken for a stain, a
+        distance that fits a skip) before the test has seen enough to turn round: a delivery there is a
+        false one (random drawn labs put down against the map: 8 false deliveries in 40 runs)."""
         state = self.state
         if state.direction is None:
-            return False
-        verdict = state.direction.observe(colour)
+            return False, 1.0
+        verdict = state.direction.observe(colour, None if step is None else step.distance, self.spacing)
+        forward = state.direction.forward_probability(verdict)
         if not verdict.reversed or state.turn_round is not None:
-            return state.turn_round is not None
+            return state.turn_round is not None, forward
         state.turn_round = TurnRequest(now, verdict.belief.copy(), verdict.log_factor, verdict.readings)
         truth = self.hal.ground_truth()
         office = int(verdict.belief.argmax())
         state.event(now, "wrong_way_round", log_factor=round(verdict.log_factor, 3), readings=verdict.readings,
                     office=office, probability=round(float(verdict.belief[office]), 6),
                     true_office=truth.office_under_camera if truth is not None else None)
-        return True
+        return True, forward
 
     def _second_look(self, u: int, colour: str, driven: float | None, now: float) -> None:
         """Decide the last reading's doubt with this one: if the two readings and the distances fit better
@@ -191,6 +198,8 @@ class BayesUpdate(MissionBehaviour):
         if not stain > office:
             return
         filt.belief = doubt.belief.copy()
+        if state.direction is not None:
+            state.direction.forget_last()  # nor does the direction test count it
         state.reading_distance = doubt.origin
         state.not_an_office += 1
         self.detector = doubt.detector

@@ -80,7 +80,7 @@ class TurnRound(MissionBehaviour):
         state.reading_distance = None  # the turn moved the camera back along the loop
         state.doubt = None
         if state.direction is not None:
-            state.direction.reset()
+            state.direction.turned()
         estimate = state.filter.estimate()
         state.event(self.hal.now(), "turned_round", turned_deg=round(math.degrees(turned), 2),
                     office=estimate.office, probability=round(estimate.probability, 6), timed_out=timed_out)

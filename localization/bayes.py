@@ -58,6 +58,7 @@ class LoopBayesFilter:
         uniform_mix: float = 0.0,
     ) -> None:
         self.n = len(office_colours)
+        self.office_colours = tuple(office_colours)
         if self.n < 1:
             raise ValueError("the map needs at least one office")
         self._transition = {u: dict(k) for u, k in transition.items()}

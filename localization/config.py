@@ -64,6 +64,12 @@ class Direction(Strict):
     angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(
         1.5, description="Rate of the 180-degree turn in place (odometry), rad/s."
     )
+    put_down_along: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.5, description="How likely the robot was put down facing the map's way round. A delivery needs to be "
+        "deliver_confidence sure of the office and of the direction together, so at 0.5 the first delivery waits "
+        "until the readings (and distances) say which way round; 1 trusts the put-down direction (the colours-only "
+        "filter then delivered falsely in 8 of 40 drawn labs put down against the map)."
+    )
 
 
 class Odometry(Strict):

@@ -14,6 +14,12 @@ follows a robot turned round mid-run within a few patches and what it read befor
 hold it back. On a map whose reversed colour order is a rotation of itself the two models
 explain every sequence equally well and the factor stays near 1: the test never fires there.
 
+With a spacing map (localization.odometry) each reading also comes with the distance driven since
+the one before, and both models weigh it: the mission's against the spacing driven forward, the
+mirror image against the spacing driven the other way round (office x to x - 1). Where the spacing
+is uneven this tells the direction in far fewer readings than the colours can; a distance that
+fits neither (a slip, a search) counts as an outlier, uniform over one loop, with probability MIX.
+
 Pure numpy, no I/O, no clock.
 """
 
@@ -21,11 +27,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from localization.bayes import LoopBayesFilter
+from localization.odometry import SpacingModel, distance_step
 
 #: Uniform belief mixed in after each update of the two window filters, so that one reading no
 #: colour model expects (a zero in the measurement model) cannot zero a sequence's likelihood.
@@ -45,8 +53,12 @@ class DirectionVerdict:
 class DirectionCheck:
     """Compares the mission's motion kernel with its mirror image on the latest readings."""
 
-    def __init__(self, filt: LoopBayesFilter, u: int, *, window: int, bayes_factor: float) -> None:
-        """``filt``: the mission's filter (its offices, readings and state model); ``u``: its control."""
+    def __init__(self, filt: LoopBayesFilter, u: int, *, window: int, bayes_factor: float,
+                 put_down_along: float = 0.5) -> None:
+        """``filt``: the mission's filter (its offices, readings and state model); ``u``: its control;
+        ``put_down_along``: the prior that the robot was put down facing the map's way round."""
+        if not 0.0 < put_down_along <= 1.0:
+            raise ValueError(f"put_down_along must be in (0, 1], got {put_down_along}")
         if window < 2:
             raise ValueError(f"window must be at least 2 readings, got {window}")
         if not bayes_factor > 1.0:
@@ -57,7 +69,15 @@ class DirectionCheck:
         self._readable = {z for z, lik in filt.likelihoods().items() if lik.any()}  # a reading no office gives says nothing
         self.window = window
         self.log_threshold = math.log(bayes_factor)
-        self._readings: deque[str] = deque(maxlen=window)
+        #: (reading, metres driven since the window's reading before it, or None: not known)
+        self._readings: deque[tuple[str, float | None]] = deque(maxlen=window)
+        self._spacing: tuple[SpacingModel, SpacingModel] | None = None  # (forward, mirrored), once given
+        self._colours = list(filt.office_colours)
+        self._symmetric = mirror_symmetric(self._colours)
+        #: ln of the prior odds for "reversed": as put down (0: either way), -ln(bayes_factor) after a turn
+        #: round, which the window showed that many times likelier
+        self._put_down_log_odds = -math.inf if put_down_along == 1.0 else math.log((1.0 - put_down_along) / put_down_along)
+        self._prior_log_odds = self._put_down_log_odds
 
     @property
     def observable(self) -> bool:
@@ -65,28 +85,115 @@ class DirectionCheck:
         return self._kernel != self._mirrored
 
     def reset(self) -> None:
-        """Forget the window (after turning round: the readings before were driven the other way)."""
+        """Forget the window and which way the robot faces (put down again: either way round)."""
         self._readings.clear()
+        self._prior_log_odds = self._put_down_log_odds
 
-    def observe(self, reading: str) -> DirectionVerdict:
-        """Add ``reading`` (a colour the filter was updated with) and test the window."""
+    def turned(self) -> None:
+        """The robot turned round on the test's verdict: it now drives the map's way, as sure as the verdict
+        was; the window's readings were driven the other way, so they go."""
+        self._readings.clear()
+        self._prior_log_odds = min(self._put_down_log_odds, -self.log_threshold)
+
+    def forward_probability(self, verdict: DirectionVerdict) -> float:
+        """p(driving the map's way round | the window), from the put-down prior (or a turn round's): what a
+        delivery is also sure of. 1 where the readings cannot tell (a kernel its own mirror, a map its own
+        mirror)."""
+        if not self.observable or self._symmetric(self._spacing[0] if self._spacing else None):
+            return 1.0
+        if self._prior_log_odds == -math.inf:
+            return 1.0  # put_down_along 1: trusted as put down
+        log_odds = verdict.log_factor + self._prior_log_odds
+        if not log_odds < 700.0:  # reversed by far (or nothing but reversed explains the window)
+            return 0.0
+        return 1.0 / (1.0 + math.exp(log_odds))
+
+    def observe(self, reading: str, distance: float | None = None,
+                spacing: SpacingModel | None = None) -> DirectionVerdict:
+        """Add ``reading`` (a colour the filter was updated with), with the distance driven since the
+        reading before it on ``spacing`` if known, and test the window."""
+        if spacing is not None and (self._spacing is None or self._spacing[0] is not spacing):
+            self._spacing = (spacing, spacing.mirrored())
         if reading in self._readable:
-            self._readings.append(reading)
-        ours, _ = self._log_likelihood(self._filters[0])
-        theirs, belief = self._log_likelihood(self._filters[1])
+            self._readings.append((reading, distance if spacing is not None else None))
+        ours, _ = self._log_likelihood(0)
+        theirs, belief = self._log_likelihood(1)
         log_factor = theirs - ours
         full = len(self._readings) == self.window
         return DirectionVerdict(len(self._readings), log_factor,
                                 self.observable and full and log_factor >= self.log_threshold, belief)
 
-    def _log_likelihood(self, filt: LoopBayesFilter) -> tuple[float, np.ndarray]:
-        """ln p(window) under ``filt``'s kernel, from a uniform belief, and the belief after the window."""
+    def forget_last(self) -> None:
+        """Take the newest reading out of the window (the filter took it back: not an office after all)."""
+        if self._readings:
+            self._readings.pop()
+
+    def _log_likelihood(self, which: int) -> tuple[float, np.ndarray]:
+        """ln p(window) under the mission's kernel (0) or its mirror (1), from a uniform belief, and the
+        belief after the window. The first reading's distance is from a reading outside the window: unused."""
+        filt = self._filters[which]
         filt.reset()
         total = 0.0
-        for z in self._readings:
-            filt.predict(+1)  # ``filt`` predicts with its one kernel whatever the control
-            filt.update(z)
-            if not filt.last_evidence > 0.0:
+        for i, (z, d) in enumerate(self._readings):
+            if i == 0 or d is None or self._spacing is None:
+                filt.predict(+1)  # ``filt`` predicts with its one kernel whatever the control
+                filt.update(z)
+                evidence = filt.last_evidence
+            else:
+                evidence = self._distance_update(filt, which, z, d)
+            if not evidence > 0.0:
                 return -math.inf, filt.belief.copy()
-            total += math.log(filt.last_evidence)
+            total += math.log(evidence)
         return total, filt.belief.copy()
+
+    def _distance_update(self, filt: LoopBayesFilter, which: int, reading: str, distance: float) -> float:
+        """One reading ``distance`` metres on: p(distance, reading | belief) (per metre), the belief updated.
+
+        Three explanations, as the mission's filter weighs them (localization/odometry.py): an office some
+        offsets on, a stain before the next office (the belief stays), or, with probability MIX, a distance
+        that says nothing (uniform over one loop) and the colours alone."""
+        assert self._spacing is not None
+        model = self._spacing[which]
+        kernel = self._kernel if which == 0 else self._mirrored
+        lik = filt.likelihood(reading)
+        before = filt.belief
+        predicted, step = distance_step(before, kernel, model, distance, lik, float(lik.mean()))
+        filt.predict(+1)
+        colours = filt.belief * lik
+        e_colours = float(colours.sum()) / model.loop_m
+        e_step = step.evidence if step.informative else 0.0
+        e_office, e_stain = (1.0 - MIX) * e_step * (1.0 - step.not_an_office), (1.0 - MIX) * e_step * step.not_an_office
+        e_outlier = MIX * e_colours
+        total = e_office + e_stain + e_outlier
+        if not total > 0.0:
+            return 0.0
+        office = predicted * lik
+        posterior = e_stain * before
+        if office.sum() > 0.0:
+            posterior = posterior + e_office * office / office.sum()
+        if colours.sum() > 0.0:
+            posterior = posterior + e_outlier * colours / colours.sum()
+        filt.belief = (1.0 - MIX) * posterior / posterior.sum() + MIX / filt.n
+        return total
+
+
+def mirror_symmetric(colours: list[str]) -> "Callable[[SpacingModel | None], bool]":
+    """Whether the loop driven the other way round reads like the loop itself: the colours reversed are
+    a rotation of them (and, given a spacing map, so are the gaps, within 10%). Returns a test of the
+    spacing, worked out once per spacing map."""
+    n = len(colours)
+    shifts = [r for r in range(n) if all(colours[(r + j) % n] == colours[-j % n] for j in range(n))]
+    made: list[tuple[SpacingModel, bool]] = []
+
+    def test(spacing: SpacingModel | None) -> bool:
+        if not shifts or spacing is None:
+            return bool(shifts)
+        if not made or made[0][0] is not spacing:
+            s = spacing.spacing
+            # forward from office r the gaps are s[r], s[r+1], ...; backward from office 0 they are s[-1], s[-2], ...
+            same = any(all(abs(s[(r + j) % n] - s[(-j - 1) % n]) <= 0.1 * max(s[(r + j) % n], s[(-j - 1) % n])
+                           for j in range(n)) for r in shifts)
+            made[:] = [(spacing, same)]
+        return made[0][1]
+
+    return test

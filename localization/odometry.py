@@ -127,6 +127,23 @@ class SpacingModel:
     def sigma(self, mean: np.ndarray, extra_m: float = 0.0) -> np.ndarray:
         return np.sqrt(self.sigma_floor_m ** 2 + (self.sigma_fraction * mean) ** 2 + extra_m ** 2)
 
+    def mirrored(self) -> SpacingModel:
+        """The same loop driven the other way round (localization/direction.py): from office x the robot
+        drives spacing[x - 1] to office x - 1, so S_k(x) is the distance forward of office x - k to x."""
+        return _Mirrored(self)
+
+
+class _Mirrored(SpacingModel):
+    """:meth:`SpacingModel.mirrored`: offsets count the other way, distances driven stay positive."""
+
+    def __init__(self, base: SpacingModel) -> None:
+        super().__init__(base.spacing, sigma_floor_m=base.sigma_floor_m, sigma_fraction=base.sigma_fraction,
+                         not_an_office_prior=base.not_an_office_prior)
+        self.spacing = np.roll(base.spacing, 1)  # the gap from office x to the next one met, x - 1
+
+    def ahead(self, k: int) -> np.ndarray:
+        return -super().ahead(k)
+
 
 def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: SpacingModel, distance: float,
                   likelihood: np.ndarray, stain_likelihood: float, *, extra_sigma_m: float = 0.0,

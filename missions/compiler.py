@@ -64,7 +64,7 @@ def new_state(mission: LoadedMission) -> MissionState:
     direction = None
     if loc.direction is not None:
         direction = DirectionCheck(filt, CONTROLS[loc.control], window=loc.direction.window,
-                                   bayes_factor=loc.direction.bayes_factor)
+                                   bayes_factor=loc.direction.bayes_factor, put_down_along=loc.direction.put_down_along)
     pd = mission.spec.patch_detection
     tasks = [TaskRun(p.office, p.kind, p.text, p.optional, p.retries, p.on_failure_office) for p in mission.tasks]
     if mission.finish_office is not None:

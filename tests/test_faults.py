@@ -184,9 +184,11 @@ def test_a_lifted_robot_stops_its_wheels_forgets_its_belief_and_relocalizes() ->
 
 def test_without_the_lift_guard_and_the_mismatch_test_that_kidnap_delivers_wrongly() -> None:
     """The control for the two tests above: the scenario is one that does go wrong (odometry off too,
-    the colours-only filter; with it on, the same run delivers office 4's mail at office 0)."""
-    result, hal = run_lab(KIDNAP, {"localization": {"mismatch": None, "odometry": None}, "safety": {"lift": None}},
-                          targets=[4, 6])
+    the colours-only filter; with it on, the same run delivers office 4's mail at office 0). The direction
+    test is off too: the readings from before and after the kidnap do not say the map's way round, so its
+    delivery gate holds this delivery back on its own."""
+    result, hal = run_lab(KIDNAP, {"localization": {"mismatch": None, "odometry": None, "direction": None},
+                                   "safety": {"lift": None}}, targets=[4, 6])
     assert [(d["office"], d["true_office"]) for d in result.summary()["false_deliveries"]] == [(6, 1)]
     assert hal.command_log[-1][1:] == (0.0, 0.0)
 

@@ -21,7 +21,8 @@ from missions.compiler import build_context, compile_mission
 from missions.loader import load_mission
 
 #: Method calls that change the field they are called on (or, for MissionState's own methods, these fields).
-MUTATING = {"append", "insert", "observe", "mark_handled", "predict", "update", "relocalize", "shift_mix", "reset"}
+MUTATING = {"append", "insert", "observe", "mark_handled", "predict", "update", "relocalize", "shift_mix", "reset",
+            "turned", "forget_last"}
 STATE_METHODS = {"queue_delivery": ("pending", "tasks"), "finish_delivery": ("pending", "deliveries", "tasks"),
                  "drop_delivery": ("pending", "tasks"), "fail_task": ("pending", "tasks"), "event": ("events",)}
 

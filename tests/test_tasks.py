@@ -142,7 +142,9 @@ def test_a_signal_is_an_event_on_a_backend_without_a_buzzer() -> None:
 
 
 def test_finish_laps_stops_after_that_many_laps(tmp_path: Path) -> None:
-    path = lab_with(tmp_path, tasks=[{"at": 2, "do": "signal"}], finish={"laps": 1})
+    # at office 4: offices 0-2 read green, orange, green either way round, so a task at office 2 waits for the
+    # direction to show (localization.direction.put_down_along), and one lap is too short for it
+    path = lab_with(tmp_path, tasks=[{"at": 4, "do": "signal"}], finish={"laps": 1})
     _, s, _ = run(path)
     assert s["outcome"] == "completed" and s["offices_visited"] == 12 and s["tasks"][0]["done"]
 
