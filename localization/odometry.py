@@ -114,11 +114,34 @@ class SpacingModel:
         self.sigma_fraction = float(sigma_fraction)
         self.not_an_office_prior = float(not_an_office_prior)
         self._cum = np.concatenate([[0.0], np.cumsum(s)])
+        self._ahead: dict[int, np.ndarray] = {}
+        self._offsets: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def ahead(self, k: int) -> np.ndarray:
-        """S_k(x) for every office x: the signed along-loop distance from office x to office x + k."""
-        x = np.arange(self.n)
+        """S_k(x) for every office x: the signed along-loop distance from office x to office x + k (read-only,
+        made once per k: every reading weighs the same few offsets, the direction test 20 times over)."""
+        made = self._ahead.get(k)
+        if made is None:
+            x = np.arange(self.n)
+            made = self._ahead[k] = self._distances(x, k)
+            made.flags.writeable = False
+        return made
+
+    def _distances(self, x: np.ndarray, k: int) -> np.ndarray:
         return self._at(x + k) - self._at(x)
+
+    def offset(self, k: int, extra_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(S_k, its sigma, (x - k) mod N: ``v[source]`` is ``np.roll(v, k)``) for :func:`distance_step`,
+        made once per k when there is no extra error (read-only)."""
+        made = self._offsets.get(k) if extra_m == 0.0 else None
+        if made is None:
+            mean = self.ahead(k)
+            made = (mean, self.sigma(np.abs(mean), extra_m), (np.arange(self.n) - k) % self.n)
+            for a in made[1:]:
+                a.flags.writeable = False
+            if extra_m == 0.0:
+                self._offsets[k] = made
+        return made
 
     def _at(self, i: np.ndarray) -> np.ndarray:
         laps, r = np.divmod(i, self.n)
@@ -141,8 +164,8 @@ class _Mirrored(SpacingModel):
                          not_an_office_prior=base.not_an_office_prior)
         self.spacing = np.roll(base.spacing, 1)  # the gap from office x to the next one met, x - 1
 
-    def ahead(self, k: int) -> np.ndarray:
-        return -super().ahead(k)
+    def _distances(self, x: np.ndarray, k: int) -> np.ndarray:
+        return -super()._distances(x, k)
 
 
 def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: SpacingModel, distance: float,
@@ -164,15 +187,14 @@ def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: Spacin
     for k, p in kernel.items():
         if not p:
             continue
-        mean = model.ahead(int(k))
-        sigma = model.sigma(np.abs(mean), extra_sigma_m)
+        mean, sigma, source = model.offset(int(k), extra_sigma_m)
         z = (distance - mean) / sigma
         shape = np.exp(-0.5 * z * z)
         fit = max(fit, float(np.max(shape * (belief > 0))))
         nearest = np.minimum(nearest, np.abs(z))
         mass = p * belief * shape / (sigma * math.sqrt(2 * math.pi))
         per_k[int(k)] = mass
-        out += np.roll(mass, int(k))
+        out += mass[source]  # np.roll(mass, k)
     office_fits = fit >= math.exp(-0.5 * MAX_SIGMAS ** 2)
     gap = model.spacing
     in_gap = (distance > 0.0) & (distance < gap)
