@@ -57,9 +57,10 @@ class Direction(Strict):
         10, description="Readings the test looks at: the latest this many (the verdict waits for a full window)."
     )
     bayes_factor: Annotated[float, Field(gt=1.0, le=1e12)] = Field(
-        1e5, description="Turn round when the window is this many times likelier driven the other way. 1e5 over 10 "
-        "readings on lab.yaml's map: no false turn in 2000 three-lap sequences driven the right way with 10% of "
-        "readings wrong, and found in 490 of 500 driven the wrong way (benchmarks/wrong_way.py)."
+        1e5, description="Turn round when the window, or the running sum of the readings since put down (Page's "
+        "test: never below 0), is this many times likelier driven the other way. 1e5 over 10 readings on lab.yaml's "
+        "map: no false turn in 2000 three-lap sequences driven the right way with 10% of readings wrong (11 with 20% "
+        "wrong and 5% missed), and found in 500 of 500 driven the wrong way (benchmarks/wrong_way.py)."
     )
     angular_speed: Annotated[float, Field(gt=0.0, le=1.82)] = Field(
         1.5, description="Rate of the 180-degree turn in place (odometry), rad/s."

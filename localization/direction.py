@@ -20,6 +20,11 @@ mirror image against the spacing driven the other way round (office x to x - 1).
 is uneven this tells the direction in far fewer readings than the colours can; a distance that
 fits neither (a slip, a search) counts as an outlier, uniform over one loop, with probability MIX.
 
+Beside the window, Page's test: the same two filters run on all readings since the robot was put down
+(or turned), and the running sum of each reading's log factor, never below 0, also turns the robot
+at the threshold. On a loop that reads nearly the same both ways round two readings a lap may be all
+that tell, which no window of 10 adds up to; driven the right way each reading takes the sum down.
+
 Pure numpy, no I/O, no clock.
 """
 
@@ -66,6 +71,11 @@ class DirectionCheck:
         self._kernel = {int(k): float(p) for k, p in filt.kernel(u).items() if p > 0.0}
         self._mirrored = {-k: p for k, p in self._kernel.items()}
         self._filters = (filt.moving_by(self._kernel, uniform_mix=MIX), filt.moving_by(self._mirrored, uniform_mix=MIX))
+        #: the same two filters run on since the last reset, for the running test (``_running_step``)
+        self._running = (filt.moving_by(self._kernel, uniform_mix=MIX), filt.moving_by(self._mirrored, uniform_mix=MIX))
+        self._cusum = 0.0  # ln of the largest factor for "reversed" over the readings up to now (Page's test)
+        self._running_seen = 0
+        self._undo: tuple[np.ndarray, np.ndarray, float, int] | None = None
         self._readable = {z for z, lik in filt.likelihoods().items() if lik.any()}  # a reading no office gives says nothing
         self.window = window
         self.log_threshold = math.log(bayes_factor)
@@ -86,14 +96,20 @@ class DirectionCheck:
 
     def reset(self) -> None:
         """Forget the window and which way the robot faces (put down again: either way round)."""
-        self._readings.clear()
+        self._forget()
         self._prior_log_odds = self._put_down_log_odds
 
     def turned(self) -> None:
         """The robot turned round on the test's verdict: it now drives the map's way, as sure as the verdict
         was; the window's readings were driven the other way, so they go."""
-        self._readings.clear()
+        self._forget()
         self._prior_log_odds = min(self._put_down_log_odds, -self.log_threshold)
+
+    def _forget(self) -> None:
+        self._readings.clear()
+        for f in self._running:
+            f.reset()
+        self._cusum, self._running_seen, self._undo = 0.0, 0, None
 
     def forward_probability(self, verdict: DirectionVerdict) -> float:
         """p(driving the map's way round | the window), from the put-down prior (or a turn round's): what a
@@ -116,17 +132,42 @@ class DirectionCheck:
             self._spacing = (spacing, spacing.mirrored())
         if reading in self._readable:
             self._readings.append((reading, distance if spacing is not None else None))
+            self._running_step(reading, distance if spacing is not None else None)
         ours, _ = self._log_likelihood(0)
         theirs, belief = self._log_likelihood(1)
         log_factor = theirs - ours
         full = len(self._readings) == self.window
+        beyond = max(log_factor, self._cusum)
         return DirectionVerdict(len(self._readings), log_factor,
-                                self.observable and full and log_factor >= self.log_threshold, belief)
+                                self.observable and full and beyond >= self.log_threshold, belief)
 
     def forget_last(self) -> None:
         """Take the newest reading out of the window (the filter took it back: not an office after all)."""
         if self._readings:
             self._readings.pop()
+        if self._undo is not None:
+            ours, theirs, self._cusum, self._running_seen = self._undo
+            self._running[0].belief, self._running[1].belief = ours, theirs
+            self._undo = None
+
+    def _running_step(self, reading: str, distance: float | None) -> None:
+        """Page's test on the readings since the last reset: the running sum of each reading's ln factor for
+        "reversed", never below 0. Where the loop reads nearly the same both ways round, two readings a lap
+        may be all that tell: no 10-reading window then reaches the threshold, but the sum does, in a lap or
+        two (random drawn labs 910167, 910176, 910184 circled against the map to the time limit). Driven the
+        right way, each reading the map explains takes the sum back down."""
+        self._undo = (self._running[0].belief.copy(), self._running[1].belief.copy(), self._cusum, self._running_seen)
+        evidence = []
+        for which, filt in enumerate(self._running):
+            if self._running_seen == 0 or distance is None or self._spacing is None:
+                filt.predict(+1)
+                filt.update(reading)
+                evidence.append(filt.last_evidence)
+            else:
+                evidence.append(self._distance_update(filt, which, reading, distance))
+        self._running_seen += 1
+        if evidence[0] > 0.0 and evidence[1] > 0.0:
+            self._cusum = max(0.0, self._cusum + math.log(evidence[1]) - math.log(evidence[0]))
 
     def _log_likelihood(self, which: int) -> tuple[float, np.ndarray]:
         """ln p(window) under the mission's kernel (0) or its mirror (1), from a uniform belief, and the

@@ -106,3 +106,25 @@ def test_lab_yaml_on_a_drawn_loop_put_down_against_the_map_delivers_nothing_fals
     s = run_one(mission, 1, max_time_s=200.0)
     assert s["turns_round"] == 1 and not s["false_deliveries"], s["false_deliveries"]
     assert s["outcome"] == "completed" and sorted(s["delivered"]) == [4, 8, 9]
+
+
+#: random lab 910184's map: driven the other way round, only two readings a lap (the blues' neighbours) differ
+NEAR_MIRROR = ["green", "orange", "blue", "blue", "green", "yellow", "green", "yellow", "orange", "yellow", "green",
+               "yellow"]
+
+
+def test_a_loop_that_reads_nearly_the_same_both_ways_round_is_turned_on_the_running_sum() -> None:
+    reversed_at, windows = None, []
+    direction, office = check(NEAR_MIRROR), 8
+    for k in range(1, 37):  # three laps the other way round
+        office = (office - 1) % len(NEAR_MIRROR)
+        verdict = direction.observe(NEAR_MIRROR[office])
+        windows.append(verdict.log_factor)
+        if verdict.reversed and reversed_at is None:
+            reversed_at = k
+    assert max(windows) < direction.log_threshold  # no 10-reading window is 1e5 times likelier reversed ...
+    assert reversed_at is not None and reversed_at <= 24  # ... but the readings since put down are, within two laps
+    direction, office = check(NEAR_MIRROR), 8
+    for _ in range(36):  # driven the map's way, it never says reversed
+        office = (office + 1) % len(NEAR_MIRROR)
+        assert not direction.observe(NEAR_MIRROR[office]).reversed
