@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,8 +82,8 @@ class DirectionCheck:
         #: (reading, metres driven since the window's reading before it, or None: not known)
         self._readings: deque[tuple[str, float | None]] = deque(maxlen=window)
         self._spacing: tuple[SpacingModel, SpacingModel] | None = None  # (forward, mirrored), once given
-        self._colours = list(filt.office_colours)
-        self._symmetric = mirror_symmetric(self._colours)
+        self._colours = filt.office_colours
+        self._symmetric = mirror_symmetric(self._colours)  # again once a spacing map is given
         #: ln of the prior odds for "reversed": as put down (0: either way), -ln(bayes_factor) after a turn
         #: round, which the window showed that many times likelier
         self._put_down_log_odds = -math.inf if put_down_along == 1.0 else math.log((1.0 - put_down_along) / put_down_along)
@@ -115,7 +115,7 @@ class DirectionCheck:
         """p(driving the map's way round | the window), from the put-down prior (or a turn round's): what a
         delivery is also sure of. 1 where the readings cannot tell (a kernel its own mirror, a map its own
         mirror)."""
-        if not self.observable or self._symmetric(self._spacing[0] if self._spacing else None):
+        if not self.observable or self._symmetric:
             return 1.0
         if self._prior_log_odds == -math.inf:
             return 1.0  # put_down_along 1: trusted as put down
@@ -130,9 +130,11 @@ class DirectionCheck:
         reading before it on ``spacing`` if known, and test the window."""
         if spacing is not None and (self._spacing is None or self._spacing[0] is not spacing):
             self._spacing = (spacing, spacing.mirrored())
+            self._symmetric = mirror_symmetric(self._colours, spacing)
         if reading in self._readable:
-            self._readings.append((reading, distance if spacing is not None else None))
-            self._running_step(reading, distance if spacing is not None else None)
+            known = distance if spacing is not None else None
+            self._readings.append((reading, known))
+            self._running_step(reading, known)
         ours, _ = self._log_likelihood(0)
         theirs, belief = self._log_likelihood(1)
         log_factor = theirs - ours
@@ -157,14 +159,9 @@ class DirectionCheck:
         two (random drawn labs 910167, 910176, 910184 circled against the map to the time limit). Driven the
         right way, each reading the map explains takes the sum back down."""
         self._undo = (self._running[0].belief.copy(), self._running[1].belief.copy(), self._cusum, self._running_seen)
-        evidence = []
-        for which, filt in enumerate(self._running):
-            if self._running_seen == 0 or distance is None or self._spacing is None:
-                filt.predict(+1)
-                filt.update(reading)
-                evidence.append(filt.last_evidence)
-            else:
-                evidence.append(self._distance_update(filt, which, reading, distance))
+        first = self._running_seen == 0
+        evidence = [self._step(filt, which, reading, None if first else distance)
+                    for which, filt in enumerate(self._running)]
         self._running_seen += 1
         if evidence[0] > 0.0 and evidence[1] > 0.0:
             self._cusum = max(0.0, self._cusum + math.log(evidence[1]) - math.log(evidence[0]))
@@ -176,16 +173,20 @@ class DirectionCheck:
         filt.reset()
         total = 0.0
         for i, (z, d) in enumerate(self._readings):
-            if i == 0 or d is None or self._spacing is None:
-                filt.predict(+1)  # ``filt`` predicts with its one kernel whatever the control
-                filt.update(z)
-                evidence = filt.last_evidence
-            else:
-                evidence = self._distance_update(filt, which, z, d)
+            evidence = self._step(filt, which, z, None if i == 0 else d)
             if not evidence > 0.0:
                 return -math.inf, filt.belief.copy()
             total += math.log(evidence)
         return total, filt.belief.copy()
+
+    def _step(self, filt: LoopBayesFilter, which: int, reading: str, distance: float | None) -> float:
+        """Predict and update ``filt`` (model ``which``) with one reading: its evidence, per metre when the
+        distance driven since the reading before is known (and a spacing map given), else the colours'."""
+        if distance is None or self._spacing is None:
+            filt.predict(+1)  # ``filt`` predicts with its one kernel whatever the control
+            filt.update(reading)
+            return filt.last_evidence
+        return self._distance_update(filt, which, reading, distance)
 
     def _distance_update(self, filt: LoopBayesFilter, which: int, reading: str, distance: float) -> float:
         """One reading ``distance`` metres on: p(distance, reading | belief) (per metre), the belief updated.
@@ -218,23 +219,14 @@ class DirectionCheck:
         return total
 
 
-def mirror_symmetric(colours: list[str]) -> "Callable[[SpacingModel | None], bool]":
+def mirror_symmetric(colours: Sequence[str], spacing: SpacingModel | None = None) -> bool:
     """Whether the loop driven the other way round reads like the loop itself: the colours reversed are
-    a rotation of them (and, given a spacing map, so are the gaps, within 10%). Returns a test of the
-    spacing, worked out once per spacing map."""
+    a rotation of them (and, given a spacing map, so are the gaps, within 10%)."""
     n = len(colours)
     shifts = [r for r in range(n) if all(colours[(r + j) % n] == colours[-j % n] for j in range(n))]
-    made: list[tuple[SpacingModel, bool]] = []
-
-    def test(spacing: SpacingModel | None) -> bool:
-        if not shifts or spacing is None:
-            return bool(shifts)
-        if not made or made[0][0] is not spacing:
-            s = spacing.spacing
-            # forward from office r the gaps are s[r], s[r+1], ...; backward from office 0 they are s[-1], s[-2], ...
-            same = any(all(abs(s[(r + j) % n] - s[(-j - 1) % n]) <= 0.1 * max(s[(r + j) % n], s[(-j - 1) % n])
-                           for j in range(n)) for r in shifts)
-            made[:] = [(spacing, same)]
-        return made[0][1]
-
-    return test
+    if not shifts or spacing is None:
+        return bool(shifts)
+    s = spacing.spacing
+    # forward from office r the gaps are s[r], s[r+1], ...; backward from office 0 they are s[-1], s[-2], ...
+    return any(all(abs(s[(r + j) % n] - s[(-j - 1) % n]) <= 0.1 * max(s[(r + j) % n], s[(-j - 1) % n])
+                   for j in range(n)) for r in shifts)

@@ -114,30 +114,22 @@ class SpacingModel:
         self.sigma_fraction = float(sigma_fraction)
         self.not_an_office_prior = float(not_an_office_prior)
         self._cum = np.concatenate([[0.0], np.cumsum(s)])
-        self._ahead: dict[int, np.ndarray] = {}
         self._offsets: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def ahead(self, k: int) -> np.ndarray:
-        """S_k(x) for every office x: the signed along-loop distance from office x to office x + k (read-only,
-        made once per k: every reading weighs the same few offsets, the direction test 20 times over)."""
-        made = self._ahead.get(k)
-        if made is None:
-            x = np.arange(self.n)
-            made = self._ahead[k] = self._distances(x, k)
-            made.flags.writeable = False
-        return made
-
-    def _distances(self, x: np.ndarray, k: int) -> np.ndarray:
+        """S_k(x) for every office x: the signed along-loop distance from office x to office x + k."""
+        x = np.arange(self.n)
         return self._at(x + k) - self._at(x)
 
     def offset(self, k: int, extra_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(S_k, its sigma, (x - k) mod N: ``v[source]`` is ``np.roll(v, k)``) for :func:`distance_step`,
-        made once per k when there is no extra error (read-only)."""
+        made once per k when there is no extra error (read-only): every reading weighs the same few offsets,
+        the direction test 20 times over."""
         made = self._offsets.get(k) if extra_m == 0.0 else None
         if made is None:
             mean = self.ahead(k)
             made = (mean, self.sigma(np.abs(mean), extra_m), (np.arange(self.n) - k) % self.n)
-            for a in made[1:]:
+            for a in made:
                 a.flags.writeable = False
             if extra_m == 0.0:
                 self._offsets[k] = made
@@ -164,8 +156,8 @@ class _Mirrored(SpacingModel):
                          not_an_office_prior=base.not_an_office_prior)
         self.spacing = np.roll(base.spacing, 1)  # the gap from office x to the next one met, x - 1
 
-    def _distances(self, x: np.ndarray, k: int) -> np.ndarray:
-        return -super()._distances(x, k)
+    def ahead(self, k: int) -> np.ndarray:
+        return -super().ahead(k)
 
 
 def distance_step(belief: np.ndarray, kernel: Mapping[int, float], model: SpacingModel, distance: float,

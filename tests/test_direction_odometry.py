@@ -84,9 +84,9 @@ def test_where_the_loop_reads_the_same_both_ways_round_the_direction_does_not_ho
     offices = ["green", "blue", "green", "blue", "green", "blue"]
     direction = check(offices)
     assert direction.forward_probability(direction.observe("green")) == 1.0
-    assert mirror_symmetric(offices)(spacing_model([1.0] * 6))
-    assert not mirror_symmetric(offices)(spacing_model([1.0, 2.0, 1.0, 1.0, 1.0, 1.0]))  # the gaps tell
-    assert not mirror_symmetric(OFFICES)(None)
+    assert mirror_symmetric(offices, spacing_model([1.0] * 6))
+    assert not mirror_symmetric(offices, spacing_model([1.0, 2.0, 1.0, 1.0, 1.0, 1.0]))  # the gaps tell
+    assert not mirror_symmetric(OFFICES)
 
 
 def test_lab_yaml_on_a_drawn_loop_put_down_against_the_map_delivers_nothing_falsely() -> None:
